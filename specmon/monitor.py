@@ -1,0 +1,262 @@
+"""Offline evaluation of a specification file over a final-approach window.
+
+Semantics (DESIGN.md, "Specification semantics"):
+
+* Φi's margin at a sample is the smallest signed margin of its bounds (positive inside);
+  the normalised margin divides each bound's margin by the bound's width.
+* Φi is judged as Φi U (h ≤ h_f) and Φ as (Φ1 ∧ … ∧ Φ5) U (h ≤ h_f), with rtamt's
+  discrete-time until: ρ = max_k min(ψ_k, min_{j<k} φ_j).  This is vectorised here (prefix
+  minimum, then a maximum) because it is the hot path of fleet runs and falsification:
+  ``bench/bench_offline.py`` measures it against rtamt and stlrom, and the tests hold it
+  equal to rtamt on random traces.
+* Undecidable samples (missing signal values, a gap in the data, the end of a track that
+  stops before h ≤ h_f) are unknown values: the robustness is then an interval
+  [lower, upper] computed with the unknowns at −∞ and +∞; satisfied only if lower > 0,
+  violated only if upper < 0, unknown otherwise — never satisfied by default.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from . import signals as S
+from .spec import BoundSpec, Spec
+from .trace import Trace
+
+SATISFIED, VIOLATED, UNKNOWN = "satisfied", "violated", "unknown"
+
+
+@dataclass
+class Interval:
+    """A maximal run of samples with a negative margin."""
+
+    t_start: float
+    t_end: float
+    x_start: float
+    x_end: float
+    worst: float  # most negative margin in the run (m or m/s)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class Verdict:
+    id: str
+    name: str
+    formula: str
+    status: str  # satisfied | violated | unknown
+    robustness: float | None  # exact when decided on complete data; else on the known samples
+    lower: float | None = None  # robustness interval, with unknowns at −∞ / +∞
+    upper: float | None = None
+    normalised: float | None = None  # worst normalised margin in the window
+    first_violation: dict | None = None  # {t, x, h, margin}
+    intervals: list[Interval] = field(default_factory=list)
+    reason: str = ""  # why unknown, or a note on how it was judged
+    margin: np.ndarray | None = field(default=None, repr=False)  # per sample, for plots
+    normalised_margin: np.ndarray | None = field(default=None, repr=False)
+    signal: str = ""  # the bounded signal (for plots)
+    envelope: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)  # (lower, upper)
+
+    def to_dict(self) -> dict:
+        out = {k: getattr(self, k) for k in ("id", "name", "formula", "status", "robustness", "lower",
+                                            "upper", "normalised", "first_violation", "reason", "signal")}
+        out["intervals"] = [i.to_dict() for i in self.intervals]
+        return {k: _clean(v) for k, v in out.items()}
+
+
+def _clean(v):
+    if isinstance(v, float) and not np.isfinite(v):
+        return None
+    if isinstance(v, (np.floating,)):
+        return _clean(float(v))
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    return v
+
+
+def until_robustness(phi: np.ndarray, psi: np.ndarray) -> float:
+    """ρ(φ U ψ) at the first sample, rtamt's discrete-time semantics; −inf for no samples."""
+    if len(phi) == 0:
+        return -np.inf
+    prefix = np.empty_like(phi)
+    prefix[0] = np.inf
+    np.minimum.accumulate(phi[:-1], out=prefix[1:])
+    return float(np.max(np.minimum(psi, prefix)))
+
+
+def until_interval(phi: np.ndarray, psi: np.ndarray) -> tuple[float, float, float]:
+    """(known-sample value, lower, upper) of ρ(φ U ψ) with NaN meaning unknown."""
+    phi_nan, psi_nan = np.isnan(phi), np.isnan(psi)
+    if not (phi_nan.any() or psi_nan.any()):
+        r = until_robustness(phi, psi)
+        return r, r, r
+    lower = until_robustness(np.where(phi_nan, -np.inf, phi), np.where(psi_nan, -np.inf, psi))
+    upper = until_robustness(np.where(phi_nan, np.inf, phi), np.where(psi_nan, np.inf, psi))
+    known = ~(phi_nan | psi_nan)
+    value = until_robustness(phi[known], psi[known]) if known.any() else np.nan
+    return value, lower, upper
+
+
+def _status(lower: float, upper: float) -> str:
+    if lower > 0:
+        return SATISFIED
+    if upper < 0:
+        return VIOLATED
+    return UNKNOWN
+
+
+@dataclass
+class Window:
+    """The samples judged, with the markers of what cannot be known."""
+
+    trace: Trace
+    unknown_after: np.ndarray  # bool per sample: a gap of unknown behaviour follows it
+    open_end: bool  # the data end before h ≤ h_f: the future is unknown
+    gap_reasons: list[str] = field(default_factory=list)
+
+
+def spec_margins(spec: BoundSpec, columns: dict, values: dict):
+    """Per-sample margin, normalised margin, bounded signal and envelope of a bound spec."""
+    margin = norm = None
+    env = None
+    for b in spec.bounds:
+        s = columns[b.signal]
+        lo = b.lower.bind(values)(columns) if b.lower is not None else None
+        hi = b.upper.bind(values)(columns) if b.upper is not None else None
+        parts = []
+        if lo is not None:
+            parts.append(s - lo)
+        if hi is not None:
+            parts.append(hi - s)
+        m = parts[0] if len(parts) == 1 else np.minimum(parts[0], parts[1])
+        m = np.broadcast_to(np.asarray(m, dtype=float), s.shape)
+        if lo is not None and hi is not None:
+            width = np.broadcast_to(np.asarray(hi - lo, dtype=float), s.shape)
+        else:
+            width = np.abs(np.broadcast_to(np.asarray(hi if hi is not None else lo, dtype=float), s.shape))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            n = np.where(width > 0, m / width, np.nan)
+        margin = m if margin is None else np.minimum(margin, m)
+        norm = n if norm is None else np.fmin(norm, n)
+        if env is None:
+            env = (b.signal, np.broadcast_to(np.asarray(lo if lo is not None else -np.inf, float), s.shape),
+                   np.broadcast_to(np.asarray(hi if hi is not None else np.inf, float), s.shape))
+    return margin, norm, env
+
+
+def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, str] | None = None) -> list[Verdict]:
+    """Verdicts of Φ (first) and of each Φi over ``window``.
+
+    ``unavailable`` maps a signal or parameter name to the reason it cannot be used (V_so
+    unknown, datum unresolved); the specifications that need it are unknown with that reason.
+    """
+    unavailable = dict(unavailable or {})
+    tr = window.trace
+    n = len(tr)
+    cols = {c: tr.data[c].to_numpy(dtype=float) for c in tr.data.columns
+            if c != S.TIME and np.issubdtype(tr.data[c].dtype, np.number)}
+    t, x, h = tr.t, cols.get(S.X), cols.get(S.H)
+    missing_params = spec.missing(values)
+    for p in missing_params:
+        unavailable.setdefault(p, f"parameter {p} has no value")
+
+    # until right-hand side ψ, with phantom unknown samples after gaps and at an open end
+    psi = None
+    if spec.formula is not None:
+        f = spec.formula
+        if f.signal in unavailable:
+            psi = np.full(n, np.nan)
+        else:
+            psi = np.asarray(f.upper.bind(values)(cols), dtype=float) - cols[f.signal]
+            psi = np.broadcast_to(psi, (n,)).astype(float)
+
+    def extend(a: np.ndarray) -> np.ndarray:
+        """Insert an unknown sample after each gap, and one at an open end."""
+        out = np.insert(a, np.flatnonzero(window.unknown_after) + 1, np.nan)
+        return np.append(out, np.nan) if window.open_end else out
+
+    verdicts: list[Verdict] = []
+    per_spec: dict[str, np.ndarray] = {}
+    norms: dict[str, np.ndarray] = {}
+    for sp in spec.specs:
+        needs = {b.signal for b in sp.bounds} | (sp.parameters() - set(values))
+        blockers = [unavailable[k] for k in sorted(needs) if k in unavailable]
+        absent = [k for k in sorted(needs) if k not in cols and k not in unavailable]
+        if absent:
+            blockers.append(f"no signal {', '.join(absent)} in the data")
+        if blockers:
+            verdicts.append(Verdict(sp.id, sp.name, sp.formula, UNKNOWN, None, reason="; ".join(blockers)))
+            per_spec[sp.id] = np.full(n, np.nan)
+            norms[sp.id] = np.full(n, np.nan)
+            continue
+        margin, norm, env = spec_margins(sp, cols, values)
+        per_spec[sp.id], norms[sp.id] = margin, norm
+        verdicts.append(_judge(sp.id, sp.name, sp.formula, margin, norm, psi, extend, window, t, x, h,
+                               signal=env[0], envelope=(env[1], env[2])))
+
+    if spec.formula is not None:
+        f = spec.formula
+        conj = np.full(n, np.inf)
+        nconj = np.full(n, np.inf)
+        for cid in f.conjuncts:
+            conj = np.minimum(conj, per_spec[cid])  # NaN propagates: unknown stays unknown
+            nconj = np.minimum(nconj, norms[cid])
+        phi = _judge(f.id, f.name, f.text, conj, nconj, psi, extend, window, t, x, h)
+        if f.signal in unavailable:
+            phi.status, phi.reason = UNKNOWN, unavailable[f.signal]
+        else:
+            blocked = [v for v in verdicts if v.id in f.conjuncts and v.status == UNKNOWN and v.reason]
+            if blocked and phi.status == UNKNOWN:
+                phi.reason = "; ".join(dict.fromkeys(f"{v.id}: {v.reason}" for v in blocked))
+        verdicts.insert(0, phi)
+    return verdicts
+
+
+def _judge(sid, name, formula, margin, norm, psi, extend, window, t, x, h, signal="", envelope=None) -> Verdict:
+    n = len(margin)
+    if psi is None:  # no until: an invariant over the window, "φ U (end of window)"
+        psi_eff = np.full(n, -np.inf)
+        value, lower, upper = until_interval(np.append(extend(margin), np.inf),
+                                             np.append(extend(psi_eff), np.inf))
+    else:
+        psi_eff = psi
+        value, lower, upper = until_interval(extend(margin), extend(psi_eff))
+    # the judged samples: those before the until is first met
+    done = np.flatnonzero(psi_eff >= 0)
+    end = int(done[0]) if len(done) else n
+    judged = margin[:end]
+    status = _status(lower, upper)
+    reasons = []
+    if status == UNKNOWN:
+        if np.isnan(judged).any():
+            reasons.append(f"{int(np.isnan(judged).sum())} samples lack a value")
+        reasons.extend(window.gap_reasons)
+        if window.open_end and not len(done):
+            reasons.append("the data end before h ≤ h_f")
+    first = None
+    neg = np.flatnonzero(judged < 0)
+    if len(neg):
+        i = int(neg[0])
+        first = {"t": float(t[i]), "x": float(x[i]) if x is not None else None,
+                 "h": float(h[i]) if h is not None else None, "margin": float(judged[i])}
+    intervals = _intervals(judged, t, x)
+    finite_norm = norm[:end][np.isfinite(norm[:end])] if norm is not None else np.array([])
+    return Verdict(sid, name, formula, status, None if np.isnan(value) else value, lower, upper,
+                   float(finite_norm.min()) if len(finite_norm) else None, first, intervals,
+                   "; ".join(reasons), margin, norm, signal, envelope)
+
+
+def _intervals(margin: np.ndarray, t: np.ndarray, x: np.ndarray | None) -> list[Interval]:
+    bad = margin < 0
+    if not bad.any():
+        return []
+    edges = np.diff(np.concatenate([[0], bad.astype(np.int8), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    out = []
+    for a, b in zip(starts, stops):
+        out.append(Interval(float(t[a]), float(t[b]), float(x[a]) if x is not None else np.nan,
+                            float(x[b]) if x is not None else np.nan, float(margin[a:b + 1].min())))
+    return out

@@ -1,0 +1,216 @@
+"""Runways: the bundled OurAirports extract, and runways given by the user.
+
+A :class:`Runway` is one landing direction: its threshold (displaced where the database
+declares a displaced threshold), elevation, true heading of the landing direction, length
+and width.  ``Runway.name`` is ``AIRPORT/IDENT`` (``LFPG/26R``), the form ``--runway``
+takes.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .errors import InputError
+from .units import FT
+
+EARTH_RADIUS_M = 6371008.8
+DEFAULT_TCH_M = 50 * FT  # ILS reference datum height when the runway has no published TCH
+
+
+@dataclass(frozen=True)
+class Runway:
+    airport: str
+    ident: str
+    lat: float  # threshold (displaced where declared), deg
+    lon: float
+    elevation_m: float  # threshold elevation, m MSL
+    heading_deg: float  # true heading of the landing direction
+    length_m: float = float("nan")  # landing distance available from the threshold
+    width_m: float = float("nan")
+    displaced_m: float = 0.0
+    tch_m: float = DEFAULT_TCH_M  # threshold crossing height of the glidepath
+    glidepath_deg: float = 3.0
+    surface: str = ""
+    airport_name: str = ""
+    source: str = "OurAirports (bundled extract, 2022-10-11)"
+    closed: bool = False
+
+    @property
+    def name(self) -> str:
+        return f"{self.airport}/{self.ident}"
+
+    def describe(self) -> str:
+        disp = f", displaced threshold {self.displaced_m:.0f} m" if self.displaced_m > 0 else ""
+        return (f"{self.name} heading {self.heading_deg:.1f}°T, threshold {self.lat:.6f},"
+                f"{self.lon:.6f} elev {self.elevation_m:.1f} m{disp} ({self.source})")
+
+    def to_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__} | {"name": self.name}
+
+
+def destination(lat: float, lon: float, bearing_deg: float, distance_m: float) -> tuple[float, float]:
+    """Great-circle destination point (spherical earth; sub-metre over a runway's length)."""
+    phi1, lam1, brg = map(math.radians, (lat, lon, bearing_deg))
+    delta = distance_m / EARTH_RADIUS_M
+    phi2 = math.asin(math.sin(phi1) * math.cos(delta) + math.cos(phi1) * math.sin(delta) * math.cos(brg))
+    lam2 = lam1 + math.atan2(math.sin(brg) * math.sin(delta) * math.cos(phi1),
+                             math.cos(delta) - math.sin(phi1) * math.sin(phi2))
+    return math.degrees(phi2), (math.degrees(lam2) + 540.0) % 360.0 - 180.0
+
+
+def bearing(lat1, lon1, lat2, lon2):
+    """Initial great-circle bearing, deg true (vectorised)."""
+    p1, p2 = np.radians(lat1), np.radians(lat2)
+    dl = np.radians(np.asarray(lon2) - np.asarray(lon1))
+    yv = np.sin(dl) * np.cos(p2)
+    xv = np.cos(p1) * np.sin(p2) - np.sin(p1) * np.cos(p2) * np.cos(dl)
+    return (np.degrees(np.arctan2(yv, xv)) + 360.0) % 360.0
+
+
+def haversine_m(lat1, lon1, lat2, lon2):
+    p1, p2 = np.radians(lat1), np.radians(lat2)
+    dp, dl = p2 - p1, np.radians(np.asarray(lon2) - np.asarray(lon1))
+    a = np.sin(dp / 2) ** 2 + np.cos(p1) * np.cos(p2) * np.sin(dl / 2) ** 2
+    return 2 * EARTH_RADIUS_M * np.arcsin(np.sqrt(a))
+
+
+class RunwayDatabase:
+    """The bundled extract (one row per runway end), searchable by airport and position."""
+
+    def __init__(self, table: pd.DataFrame, source: str = "OurAirports (bundled extract, 2022-10-11)"):
+        self.table = table.reset_index(drop=True)
+        self.source = source
+        self._runways: dict[int, Runway] = {}
+
+    @classmethod
+    @lru_cache(maxsize=1)
+    def bundled(cls) -> "RunwayDatabase":
+        with resources.files("specmon.data").joinpath("runways.csv.gz").open("rb") as fh:
+            table = pd.read_csv(fh, compression="gzip", dtype={"airport": str, "ident": str})
+        return cls(table)
+
+    def _runway(self, i: int) -> Runway:
+        if i not in self._runways:
+            self._runways[i] = _row_to_runway(self.table.iloc[i], self.source)
+        return self._runways[i]
+
+    def airport(self, icao: str) -> list[Runway]:
+        rows = np.flatnonzero(self.table["airport"].str.upper().to_numpy() == icao.upper())
+        return [self._runway(i) for i in rows]
+
+    def get(self, name: str) -> Runway:
+        """``'LFPG/26R'`` -> Runway; an InputError listing the known idents otherwise."""
+        if "/" not in name:
+            raise InputError(f"runway {name!r} must be written AIRPORT/IDENT, e.g. LFPG/26R", "--runway")
+        icao, ident = name.upper().split("/", 1)
+        runways = self.airport(icao)
+        if not runways:
+            raise InputError(f"airport {icao!r} is not in the runway database", "--runway")
+        for rw in runways:
+            if rw.ident.upper() == ident:
+                return rw
+        known = ", ".join(sorted(r.ident for r in runways))
+        raise InputError(f"airport {icao} has no runway {ident!r}; it has {known}", "--runway")
+
+    def near(self, lat: float, lon: float, radius_m: float) -> list[Runway]:
+        lat_tol = radius_m / 111_000.0
+        lon_tol = lat_tol / max(math.cos(math.radians(lat)), 0.05)
+        t = self.table
+        box = ((t["lat"] - lat).abs() < lat_tol) & ((((t["lon"] - lon + 180) % 360) - 180).abs() < lon_tol)
+        idx = np.flatnonzero(box.to_numpy())
+        out = [self._runway(i) for i in idx]
+        return [r for r in out if haversine_m(lat, lon, r.lat, r.lon) <= radius_m]
+
+
+def _f(value, default=float("nan")) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return default
+    return default if math.isnan(v) else v
+
+
+def _row_to_runway(row: pd.Series, source: str) -> Runway:
+    lat, lon = float(row["lat"]), float(row["lon"])
+    far_lat, far_lon = _f(row.get("far_lat")), _f(row.get("far_lon"))
+    if not math.isnan(far_lat) and not math.isnan(far_lon) and haversine_m(lat, lon, far_lat, far_lon) > 50:
+        heading = float(bearing(lat, lon, far_lat, far_lon))  # exact axis from the two ends
+    else:
+        heading = _f(row.get("heading_deg"))
+        if math.isnan(heading):
+            digits = "".join(ch for ch in str(row["ident"]) if ch.isdigit())
+            heading = float(digits) * 10.0 if digits else float("nan")  # magnetic: a last resort
+    displaced = _f(row.get("displaced_ft"), 0.0) * FT
+    elev_end = _f(row.get("elevation_ft"), _f(row.get("airport_elevation_ft"), 0.0)) * FT
+    elev_far = _f(row.get("far_elevation_ft"), elev_end / FT) * FT
+    length = _f(row.get("length_ft")) * FT
+    if displaced > 0 and not math.isnan(heading):
+        lat, lon = destination(lat, lon, heading, displaced)
+    if displaced > 0 and length > 0:
+        elev = elev_end + (elev_far - elev_end) * min(displaced / length, 1.0)
+    else:
+        elev = elev_end
+    return Runway(
+        airport=str(row["airport"]), ident=str(row["ident"]), lat=lat, lon=lon,
+        elevation_m=elev, heading_deg=heading,
+        length_m=length - displaced if length > 0 else float("nan"),
+        width_m=_f(row.get("width_ft")) * FT, displaced_m=displaced,
+        surface=str(row.get("surface", "") or ""),
+        airport_name=str(row.get("airport_name", "") or ""),
+        source=source, closed=bool(_f(row.get("closed"), 0.0)),
+    )
+
+
+def runway_from_threshold(text: str, source: str = "--runway-threshold") -> Runway:
+    """``LAT,LON,HEADING,ELEVATION[,LENGTH,WIDTH,TCH]`` (deg, deg, deg true, m, m, m, m)."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) < 4 or len(parts) > 7:
+        raise InputError("expected LAT,LON,HEADING,ELEVATION[,LENGTH,WIDTH,TCH] "
+                         "(deg, deg, deg true, m MSL, m, m, m)", source, repr(text))
+    try:
+        nums = [float(p) for p in parts]
+    except ValueError as exc:
+        raise InputError(f"not a number: {exc}", source, repr(text)) from None
+    lat, lon, hdg, elev = nums[:4]
+    if not (-90 <= lat <= 90 and -180 <= lon <= 180 and 0 <= hdg <= 360):
+        raise InputError("latitude, longitude or heading out of range", source, repr(text))
+    extra = dict(zip(("length_m", "width_m", "tch_m"), nums[4:]))
+    return Runway(airport="USER", ident=f"{round(hdg / 10) % 36 or 36:02d}", lat=lat, lon=lon,
+                  elevation_m=elev, heading_deg=hdg, source=f"user ({source})", **extra)
+
+
+def runway_from_file(path: str | Path) -> Runway:
+    """A small TOML runway file::
+
+        airport = "STRIP"; ident = "23"; lat = ...; lon = ...; heading_deg = 235.0
+        elevation_m = 120.0   # optional: length_m, width_m, tch_m, glidepath_deg
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(f"cannot read runway file: {exc}", str(path)) from None
+    need = ("lat", "lon", "heading_deg", "elevation_m")
+    missing = [k for k in need if k not in data]
+    if missing:
+        raise InputError(f"runway file lacks {', '.join(missing)}", str(path))
+    known = set(Runway.__dataclass_fields__)
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError(f"unknown keys {', '.join(unknown)}", str(path))
+    data.setdefault("airport", "USER")
+    data.setdefault("ident", f"{round(data['heading_deg'] / 10) % 36 or 36:02d}")
+    data["source"] = f"runway file {path.name}"
+    return Runway(**data)
+
+
+def with_tch(runway: Runway, tch_m: float) -> Runway:
+    return replace(runway, tch_m=tch_m)

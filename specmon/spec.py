@@ -1,0 +1,293 @@
+"""Specification files: the five final-approach specifications (and users' own) as data.
+
+A specification file (TOML, ``format = "specmon-spec/1"``) holds parameters, bound
+specifications (conjunctions of ``lower <= signal <= upper`` with expressions over
+parameters and signals), the until formula Φ, and optional ``[[stl]]`` specifications in
+rtamt's syntax.  ``load_spec("paper")`` reads a bundled file; a path reads a user's file.
+
+Expressions are parsed with :mod:`ast` and restricted to arithmetic, parameters, signals and
+a few functions; parameters are substituted and constant sub-expressions folded once, so
+that the numpy evaluator and the rtamt text evaluate the same floating-point expression.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import operator
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import InputError
+
+BUNDLED = ("paper", "fsf")
+SPEC_FORMAT = "specmon-spec/1"
+
+_FUNCTIONS = {
+    "tand": (lambda a: np.tan(np.radians(a))),
+    "sind": (lambda a: np.sin(np.radians(a))),
+    "cosd": (lambda a: np.cos(np.radians(a))),
+    "tan": np.tan, "sin": np.sin, "cos": np.cos, "radians": np.radians,
+    "abs": np.abs, "sqrt": np.sqrt,
+}
+_BINOPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+           ast.Div: operator.truediv, ast.Pow: operator.pow}
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    value: float | None  # SI; None when it comes from elsewhere (V_so from the aircraft)
+    unit: str = ""
+    aviation: str = ""
+    description: str = ""
+    source: str = ""  # "aircraft" for V_so
+
+    def display(self) -> str:
+        if self.value is None:
+            return f"from {self.source or 'the command line'}"
+        return f"{self.value:g} {self.unit}".strip()
+
+
+class Expression:
+    """A bound expression: parsed once, parameters folded in, evaluated on arrays or floats."""
+
+    def __init__(self, text: str, where: str):
+        self.text = text
+        self.where = where
+        try:
+            self.tree = ast.parse(text, mode="eval").body
+        except SyntaxError as exc:
+            raise InputError(f"cannot parse expression {text!r}: {exc.msg}", where) from None
+        self._check(self.tree)
+
+    def _check(self, node: ast.AST) -> None:
+        allowed = (ast.BinOp, ast.UnaryOp, ast.Name, ast.Constant, ast.Call, ast.Load,
+                   ast.operator, ast.unaryop)
+        for sub in ast.walk(node):
+            if not isinstance(sub, allowed):
+                raise InputError(f"{type(sub).__name__} is not allowed in {self.text!r}", self.where)
+            if isinstance(sub, ast.Call) and not (isinstance(sub.func, ast.Name) and sub.func.id in _FUNCTIONS):
+                raise InputError(f"unknown function in {self.text!r}; allowed: {', '.join(_FUNCTIONS)}", self.where)
+
+    def names(self) -> set[str]:
+        return {n.id for n in ast.walk(self.tree) if isinstance(n, ast.Name)} - set(_FUNCTIONS)
+
+    def bind(self, params: Mapping[str, float]) -> "BoundExpression":
+        return BoundExpression(_fold(self.tree, params), self.text)
+
+
+class BoundExpression:
+    """An expression with its parameters substituted: constants folded, only signals left."""
+
+    def __init__(self, tree: ast.AST, text: str):
+        self.tree = tree
+        self.text = text
+        self.signals = sorted({n.id for n in ast.walk(tree) if isinstance(n, ast.Name)} - set(_FUNCTIONS))
+        self.constant = tree.value if isinstance(tree, ast.Constant) else None
+        self._code = compile(ast.fix_missing_locations(ast.Expression(body=tree)), "<bound>", "eval")
+
+    def __call__(self, signals: Mapping[str, Any]):
+        if self.constant is not None:
+            return self.constant
+        return eval(self._code, {"__builtins__": {}}, {**_FUNCTIONS, **{s: signals[s] for s in self.signals}})
+
+    def rtamt(self) -> str:
+        """The expression in rtamt's syntax (numbers written exactly, with repr)."""
+        return _to_rtamt(self.tree)
+
+
+def _fold(node: ast.AST, params: Mapping[str, float]) -> ast.AST:
+    if isinstance(node, ast.Name):
+        if node.id in params:
+            return ast.Constant(float(params[node.id]))
+        return node
+    if isinstance(node, ast.Constant):
+        return ast.Constant(float(node.value))
+    if isinstance(node, ast.UnaryOp):
+        operand = _fold(node.operand, params)
+        if isinstance(operand, ast.Constant):
+            return ast.Constant(-operand.value if isinstance(node.op, ast.USub) else operand.value)
+        return ast.UnaryOp(op=node.op, operand=operand)
+    if isinstance(node, ast.BinOp):
+        left, right = _fold(node.left, params), _fold(node.right, params)
+        if isinstance(left, ast.Constant) and isinstance(right, ast.Constant):
+            return ast.Constant(float(_BINOPS[type(node.op)](left.value, right.value)))
+        return ast.BinOp(left=left, op=node.op, right=right)
+    if isinstance(node, ast.Call):
+        args = [_fold(a, params) for a in node.args]
+        if all(isinstance(a, ast.Constant) for a in args):
+            return ast.Constant(float(_FUNCTIONS[node.func.id](*[a.value for a in args])))
+        return ast.Call(func=node.func, args=args, keywords=[])
+    raise TypeError(type(node).__name__)
+
+
+def _to_rtamt(node: ast.AST) -> str:
+    if isinstance(node, ast.Constant):
+        return f"({node.value!r})" if node.value < 0 else repr(node.value)
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.UnaryOp):
+        return f"(-{_to_rtamt(node.operand)})" if isinstance(node.op, ast.USub) else _to_rtamt(node.operand)
+    if isinstance(node, ast.BinOp):
+        sym = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}.get(type(node.op))
+        if sym is None:
+            raise ValueError("rtamt has no power operator")
+        return f"({_to_rtamt(node.left)} {sym} {_to_rtamt(node.right)})"
+    if isinstance(node, ast.Call) and node.func.id == "abs":
+        return f"abs({_to_rtamt(node.args[0])})"
+    raise ValueError(f"{ast.unparse(node)} has no rtamt form")
+
+
+@dataclass(frozen=True)
+class Bound:
+    signal: str
+    lower: Expression | None
+    upper: Expression | None
+
+
+@dataclass(frozen=True)
+class BoundSpec:
+    """Φi: a conjunction of bounds; robustness = smallest signed margin."""
+
+    id: str
+    name: str
+    formula: str
+    bounds: tuple[Bound, ...]
+
+    def parameters(self) -> set[str]:
+        names: set[str] = set()
+        for b in self.bounds:
+            for e in (b.lower, b.upper):
+                if e is not None:
+                    names |= e.names()
+        return names
+
+    def signals(self, known_params: set[str]) -> set[str]:
+        return {b.signal for b in self.bounds} | (self.parameters() - known_params)
+
+
+@dataclass(frozen=True)
+class UntilFormula:
+    """Φ = (all of ``conjuncts``) U (signal ≤ upper)."""
+
+    id: str
+    name: str
+    text: str
+    conjuncts: tuple[str, ...]
+    signal: str
+    upper: Expression
+
+
+@dataclass(frozen=True)
+class StlSpec:
+    """A user's STL specification in rtamt's syntax, parameters written as {name}."""
+
+    id: str
+    name: str
+    formula: str
+    description: str = ""
+
+
+@dataclass
+class Spec:
+    name: str
+    title: str
+    version: str
+    path: str
+    parameters: dict[str, Parameter]
+    specs: list[BoundSpec]
+    formula: UntilFormula | None
+    stl: list[StlSpec] = field(default_factory=list)
+
+    def spec(self, spec_id: str) -> BoundSpec:
+        for s in self.specs:
+            if s.id == spec_id:
+                return s
+        raise KeyError(spec_id)
+
+    def values(self, overrides: Mapping[str, float] | None = None) -> dict[str, float]:
+        """Parameter values in SI; ``overrides`` (V_so from the aircraft, --set) win."""
+        vals = {n: p.value for n, p in self.parameters.items() if p.value is not None}
+        vals.update({k: v for k, v in (overrides or {}).items() if v is not None})
+        return vals
+
+    def missing(self, values: Mapping[str, float]) -> set[str]:
+        return {n for n in self.parameters if n not in values}
+
+
+def load_spec(name_or_path: str | Path) -> Spec:
+    """``'paper'`` / ``'fsf'`` (bundled) or a path to a user's specification file."""
+    text_name = str(name_or_path)
+    if text_name in BUNDLED:
+        res = resources.files("specmon.specs").joinpath(f"{text_name}.toml")
+        return parse_spec(res.read_text(), f"specmon/specs/{text_name}.toml")
+    path = Path(name_or_path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InputError(f"cannot read specification file: {exc.strerror}; bundled ones: "
+                         f"{', '.join(BUNDLED)}", str(path)) from None
+    return parse_spec(text, str(path))
+
+
+def parse_spec(text: str, where: str) -> Spec:
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"not a valid TOML specification file: {exc}", where) from None
+    if doc.get("format") != SPEC_FORMAT:
+        raise InputError(f"format must be {SPEC_FORMAT!r}, found {doc.get('format')!r}", where)
+    params: dict[str, Parameter] = {}
+    for pname, pdef in (doc.get("parameters") or {}).items():
+        if not isinstance(pdef, dict):
+            pdef = {"value": pdef}
+        value = pdef.get("value")
+        if value is not None and not isinstance(value, (int, float)):
+            raise InputError(f"parameter {pname}: value must be a number", where, f"[parameters] {pname}")
+        params[pname] = Parameter(pname, None if value is None else float(value), pdef.get("unit", ""),
+                                  pdef.get("aviation", ""), pdef.get("description", ""), pdef.get("from", ""))
+    specs: list[BoundSpec] = []
+    for i, sdef in enumerate(doc.get("specification") or []):
+        loc = f"[[specification]] #{i + 1}"
+        sid = sdef.get("id")
+        if not sid:
+            raise InputError("specification without an id", where, loc)
+        bounds = []
+        for j, bdef in enumerate(sdef.get("bounds") or []):
+            bloc = f"{loc} ({sid}) bound {j + 1}"
+            if "signal" not in bdef or not ({"lower", "upper"} & set(bdef)):
+                raise InputError("a bound needs a signal and a lower and/or upper expression", where, bloc)
+            bounds.append(Bound(bdef["signal"],
+                                Expression(str(bdef["lower"]), f"{where}:{bloc}") if "lower" in bdef else None,
+                                Expression(str(bdef["upper"]), f"{where}:{bloc}") if "upper" in bdef else None))
+        if not bounds:
+            raise InputError(f"specification {sid} has no bounds", where, loc)
+        specs.append(BoundSpec(sid, sdef.get("name", sid), sdef.get("formula", ""), tuple(bounds)))
+    ids = [s.id for s in specs]
+    if len(set(ids)) != len(ids):
+        raise InputError(f"duplicate specification ids in {ids}", where)
+    formula = None
+    if "formula" in doc:
+        fdef = doc["formula"]
+        conj = tuple(fdef.get("all", ids))
+        unknown = [c for c in conj if c not in ids]
+        if unknown:
+            raise InputError(f"[formula] names unknown specifications {unknown}", where, "[formula]")
+        until = fdef.get("until") or {}
+        if "signal" not in until or "upper" not in until:
+            raise InputError("[formula] until needs signal and upper", where, "[formula]")
+        formula = UntilFormula(fdef.get("id", "phi"), fdef.get("name", "final approach"), fdef.get("text", ""),
+                               conj, until["signal"], Expression(str(until["upper"]), f"{where}:[formula]"))
+    stl = []
+    for i, sdef in enumerate(doc.get("stl") or []):
+        if "id" not in sdef or "formula" not in sdef:
+            raise InputError("an [[stl]] specification needs id and formula", where, f"[[stl]] #{i + 1}")
+        stl.append(StlSpec(sdef["id"], sdef.get("name", sdef["id"]), sdef["formula"], sdef.get("description", "")))
+    return Spec(doc.get("name", Path(where).stem), doc.get("title", ""), str(doc.get("version", "")), where,
+                params, specs, formula, stl)

@@ -1,0 +1,159 @@
+"""The Trace: a table of signals (SI units, time in seconds) plus what is known about it.
+
+Sources build a Trace with geodetic columns (:mod:`specmon.signals`); ``in_frame`` adds the
+runway threshold frame.  Like ``traffic``'s ``Flight``, a Trace wraps a DataFrame and reads
+as a sentence: ``trace.in_frame(runway, datum).between(t0, t1)``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from . import frame
+from . import signals as S
+from .runways import Runway
+
+TRACE_FORMAT = "specmon-trace/1"
+
+
+@dataclass(frozen=True)
+class Finding:
+    """A data-quality finding: what, where (time span), how bad."""
+
+    kind: str  # gap, stale, backwards, duplicate, spike, datum, velocity, ...
+    message: str
+    t_start: float | None = None
+    t_end: float | None = None
+    severity: str = "warning"  # info | warning | error
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Datum:
+    """How altitudes were brought to height above the threshold."""
+
+    method: str  # qnh | touchdown | geometric | msl | sim | unresolved
+    offset_m: float  # added to the source altitude to get altitude MSL
+    uncertainty_m: float
+    detail: str = ""
+
+    @property
+    def resolved(self) -> bool:
+        return self.method != "unresolved"
+
+    def to_dict(self) -> dict:
+        return asdict(self) | {"resolved": self.resolved}
+
+
+@dataclass
+class Trace:
+    data: pd.DataFrame
+    source: str = ""
+    format: str = ""
+    aircraft: dict[str, Any] = field(default_factory=dict)  # callsign, icao24, type, sysid
+    alt_datum: str = "pressure"  # pressure | geometric | msl | threshold
+    runway: Runway | None = None
+    datum: Datum | None = None
+    velocity_basis: str = "ground"  # ground | body
+    airspeed_basis: str = "ground speed"  # what u stands for in Φ1
+    quality: list[Finding] = field(default_factory=list)
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    # --- reading -------------------------------------------------------------------------
+    def __len__(self) -> int:
+        return len(self.data)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.data[name].to_numpy(dtype=float)
+
+    def has(self, *names: str) -> bool:
+        return all(n in self.data.columns and self.data[n].notna().any() for n in names)
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.data[S.TIME].to_numpy(dtype=float)
+
+    @property
+    def label(self) -> str:
+        a = self.aircraft
+        return str(a.get("callsign") or a.get("icao24") or a.get("sysid") or Path(self.source).stem or "trace")
+
+    @property
+    def in_runway_frame(self) -> bool:
+        return self.has(S.X, S.Y, S.H)
+
+    def with_(self, **changes) -> "Trace":
+        return replace(self, **changes)
+
+    def with_data(self, data: pd.DataFrame) -> "Trace":
+        return replace(self, data=data.reset_index(drop=True))
+
+    def between(self, t0: float, t1: float) -> "Trace":
+        t = self.t
+        return self.with_data(self.data[(t >= t0) & (t <= t1)])
+
+    def rows(self, start: int, stop: int) -> "Trace":
+        return self.with_data(self.data.iloc[start:stop])
+
+    # --- the runway frame ----------------------------------------------------------------
+    def in_frame(self, runway: Runway, datum: Datum | None = None) -> "Trace":
+        """Add x, y, h, u, v, w for ``runway``; ``datum.offset_m`` corrects the altitude.
+
+        Velocities come, in this order of preference, from body-frame velocities with
+        attitude (paper's u, v, w), from ground speed, track and vertical rate, or from
+        differentiating the positions.
+        """
+        d = self.data.copy()
+        offset = datum.offset_m if datum is not None else 0.0
+        x, y, h = frame.position(d[S.LAT], d[S.LON], d[S.ALT] + offset, runway)
+        d[S.X], d[S.Y], d[S.H] = x, y, h
+        basis = "ground"
+        if self.has(S.BODY_U, S.BODY_V, S.BODY_W):
+            d[S.U], d[S.V], d[S.W] = d[S.BODY_U], d[S.BODY_V], d[S.BODY_W]
+            basis = "body"
+        else:
+            t = d[S.TIME].to_numpy(dtype=float)
+            if self.has(S.GROUNDSPEED, S.TRACK):
+                climb = frame.derivative(t, h)
+                if S.VERTICAL_RATE in d:
+                    climb = d[S.VERTICAL_RATE].to_numpy(dtype=float, na_value=np.nan)
+                    climb = np.where(np.isnan(climb), frame.derivative(t, h), climb)
+                d[S.U], d[S.V], d[S.W] = frame.ground_velocity(d[S.GROUNDSPEED], d[S.TRACK], climb, runway)
+            else:
+                d[S.U] = -frame.derivative(t, x)
+                d[S.V] = frame.derivative(t, y)
+                d[S.W] = -frame.derivative(t, h)
+                basis = "position derivative"
+        return replace(self, data=d, runway=runway, datum=datum or self.datum, velocity_basis=basis)
+
+    # --- the native trace file -----------------------------------------------------------
+    def to_csv(self, path: str | Path) -> None:
+        """A CSV whose first line is ``# specmon-trace/1 {json metadata}``; lossless floats."""
+        meta = {
+            "format": TRACE_FORMAT, "source": self.source, "source_format": self.format,
+            "aircraft": self.aircraft, "alt_datum": self.alt_datum,
+            "runway": self.runway.to_dict() if self.runway else None,
+            "datum": self.datum.to_dict() if self.datum else None,
+            "velocity_basis": self.velocity_basis, "airspeed_basis": self.airspeed_basis,
+            "meta": self.meta,
+        }
+        path = Path(path)
+        with path.open("w", newline="") as fh:
+            fh.write(f"# {TRACE_FORMAT} {json.dumps(meta, default=_json_default)}\n")
+            self.data.to_csv(fh, index=False, float_format="%.17g")
+
+
+def _json_default(obj):
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
