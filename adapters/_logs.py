@@ -1,0 +1,206 @@
+"""What the three flight-log readers (tlog, DataFlash, ULog) share: pure helpers.
+
+Attitude conversions, body-frame velocity, resampling onto the position clock, the check
+that finds the stretches of a file no decoded message covers, and the final assembly of a
+:class:`specmon.trace.Trace` with its quality findings.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from dataclasses import dataclass
+from typing import Iterator
+
+import numpy as np
+import pandas as pd
+
+from specmon import signals as S
+from specmon.trace import Finding, Trace
+
+VELOCITY_NOTE_BODY = ("u, v, w are body-frame velocities (paper §II.B): the NED ground velocity "
+                      "{source} rotated by the logged attitude (φ, θ, ψ)")
+VELOCITY_NOTE_GROUND = ("no attitude in the log: u, v, w will be the runway-frame ground velocity "
+                        "from ground speed, track and vertical rate")
+
+
+@contextlib.contextmanager
+def quiet() -> Iterator[io.StringIO]:
+    """pymavlink's readers print progress and 'bad header' lines; keep them off the terminal."""
+    sink = io.StringIO()
+    with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+        yield sink
+
+
+def euler_from_quaternion(q0, q1, q2, q3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hamilton quaternion (w, x, y, z; body to NED, as PX4 logs it) -> roll, pitch, yaw deg."""
+    q0, q1, q2, q3 = (np.asarray(a, dtype=float) for a in (q0, q1, q2, q3))
+    phi = np.arctan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
+    theta = np.arcsin(np.clip(2.0 * (q0 * q2 - q3 * q1), -1.0, 1.0))
+    psi = np.arctan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
+    return np.degrees(phi), np.degrees(theta), np.degrees(psi) % 360.0
+
+
+def quaternion_from_euler(phi_deg, theta_deg, psi_deg) -> tuple[np.ndarray, ...]:
+    """The inverse of :func:`euler_from_quaternion` (ZYX order), for writing fixtures."""
+    hr, hp, hy = (np.radians(np.asarray(a, dtype=float)) / 2.0 for a in (phi_deg, theta_deg, psi_deg))
+    cr, sr, cp, sp, cy, sy = np.cos(hr), np.sin(hr), np.cos(hp), np.sin(hp), np.cos(hy), np.sin(hy)
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+
+
+def body_velocity(phi_deg, theta_deg, psi_deg, vn, ve, vd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """NED velocity -> body axes (x forward, y right, z down): v_body = R(φ,θ,ψ)ᵀ · v_NED."""
+    ph, th, ps = (np.radians(np.asarray(a, dtype=float)) for a in (phi_deg, theta_deg, psi_deg))
+    vn, ve, vd = (np.asarray(a, dtype=float) for a in (vn, ve, vd))
+    cph, sph, cth, sth, cps, sps = np.cos(ph), np.sin(ph), np.cos(th), np.sin(th), np.cos(ps), np.sin(ps)
+    u = cth * cps * vn + cth * sps * ve - sth * vd
+    v = (sph * sth * cps - cph * sps) * vn + (sph * sth * sps + cph * cps) * ve + sph * cth * vd
+    w = (cph * sth * cps + sph * sps) * vn + (cph * sth * sps - sph * cps) * ve + cph * cth * vd
+    return u, v, w
+
+
+def onto(t_base: np.ndarray, t_src: np.ndarray, values: np.ndarray, max_gap: float,
+         angle: bool = False) -> np.ndarray:
+    """Linear interpolation of a slower (or faster) stream onto the position clock.
+
+    Samples farther than ``max_gap`` from every source sample are NaN: a gap in a stream
+    must stay a gap, not become a straight line.  ``angle`` interpolates on the circle.
+    """
+    t_src = np.asarray(t_src, dtype=float)
+    values = np.asarray(values, dtype=float)
+    out = np.full(len(t_base), np.nan)
+    ok = np.isfinite(t_src) & np.isfinite(values)
+    t_src, values = t_src[ok], values[ok]
+    if len(t_src) == 0 or len(t_base) == 0:
+        return out
+    order = np.argsort(t_src, kind="stable")
+    t_src, values = t_src[order], values[order]
+    if angle:
+        values = np.degrees(np.unwrap(np.radians(values)))
+    out = np.interp(t_base, t_src, values)
+    idx = np.clip(np.searchsorted(t_src, t_base), 1, max(len(t_src) - 1, 1))
+    nearest = np.minimum(np.abs(t_base - t_src[idx - 1]), np.abs(t_src[np.minimum(idx, len(t_src) - 1)] - t_base))
+    out[nearest > max_gap] = np.nan
+    return out % 360.0 if angle else out
+
+
+@dataclass(frozen=True)
+class Stretch:
+    """A byte range of a file that no decoded message covers."""
+
+    start: int
+    end: int  # exclusive
+
+    @property
+    def size(self) -> int:
+        return self.end - self.start
+
+
+def uncovered(starts, lengths, file_size: int, min_size: int = 1) -> list[Stretch]:
+    """Byte stretches between the decoded messages (``starts``/``lengths`` from the reader's index)."""
+    starts = np.asarray(starts, dtype=np.int64)
+    lengths = np.asarray(lengths, dtype=np.int64)
+    if len(starts) == 0:
+        return [Stretch(0, file_size)] if file_size >= min_size else []
+    order = np.argsort(starts, kind="stable")
+    starts, ends = starts[order], starts[order] + lengths[order]
+    reach = np.maximum.accumulate(ends)  # overlapping records (a corrupt length) count once
+    gap_start = np.concatenate(([0], reach))
+    gap_end = np.concatenate((starts, [file_size]))
+    keep = gap_end - gap_start >= min_size
+    return [Stretch(int(a), int(b)) for a, b in zip(gap_start[keep], gap_end[keep])]
+
+
+def overrun(starts, lengths, file_size: int) -> int | None:
+    """Start of the first record that runs past the end of the file (a truncated log)."""
+    starts = np.asarray(starts, dtype=np.int64)
+    over = np.flatnonzero(starts + np.asarray(lengths, dtype=np.int64) > file_size)
+    return int(starts[over].min()) if len(over) else None
+
+
+def regions(stretches: list[Stretch], join_within: int = 512) -> list[list[Stretch]]:
+    """Stretches a few hundred bytes apart are one damaged region (random bytes can look
+    like short valid records between them)."""
+    out: list[list[Stretch]] = []
+    for s in stretches:
+        if out and s.start - out[-1][-1].end <= join_within:
+            out[-1].append(s)
+        else:
+            out.append([s])
+    return out
+
+
+def stretch_findings(stretches: list[Stretch], time_before, time_after, what: str) -> list[Finding]:
+    """One Finding per damaged region, with the times of the good messages around it."""
+    out = []
+    for group in regions(stretches):
+        start, end = group[0].start, group[-1].end
+        skipped = sum(s.size for s in group)
+        text = (f"corrupted bytes {start}-{end - 1}: {skipped} bytes that are not {what}s skipped"
+                + (f" in {len(group)} stretches" if len(group) > 1 else ""))
+        out.append(Finding("corrupt", text, time_before(start), time_after(end), "warning"))
+    return out
+
+
+def truncation_finding(cut: int, file_size: int, what: str, t_last: float | None) -> Finding:
+    return Finding("truncated", f"the file ends inside a {what} ({file_size - cut} of its bytes "
+                                f"present, from byte {cut}): a truncated log; read up to there",
+                   t_last, None, "warning")
+
+
+def clean_positions(d: pd.DataFrame) -> tuple[pd.DataFrame, list[Finding]]:
+    """Drop samples no aircraft can have: lat/lon out of range or 0,0, time going backwards.
+
+    Corrupted bytes that still pass a checksum-free format (DataFlash) come out as such rows.
+    """
+    findings = []
+    lat, lon = d[S.LAT].to_numpy(dtype=float), d[S.LON].to_numpy(dtype=float)
+    bad = ~(np.isfinite(lat) & np.isfinite(lon) & (np.abs(lat) <= 90) & (np.abs(lon) <= 180)
+            & ~((lat == 0) & (lon == 0)))
+    t = d[S.TIME].to_numpy(dtype=float)
+    bad |= ~np.isfinite(t)
+    # a time far outside its neighbours' (a decoded garbage timestamp)
+    if len(t) > 2:
+        med = pd.Series(t).rolling(9, center=True, min_periods=1).median().to_numpy()
+        bad |= np.abs(t - med) > 3600.0
+    if bad.any():
+        findings.append(Finding("invalid", f"{int(bad.sum())} samples with impossible position or time "
+                                           f"dropped", None, None, "warning"))
+        d = d[~bad]
+    t = d[S.TIME].to_numpy(dtype=float)
+    back = np.zeros(len(t), dtype=bool)
+    if len(t) > 1:
+        back[1:] = t[1:] < np.maximum.accumulate(t)[:-1]
+    if back.any():
+        findings.append(Finding("backwards", f"{int(back.sum())} samples with time going backwards dropped",
+                                float(t[back][0]), float(t[back][-1]), "warning"))
+        d = d[~back]
+    return d.reset_index(drop=True), findings
+
+
+def add_body_velocity(d: pd.DataFrame, vn, ve, vd, source: str) -> str:
+    """Body-frame u, v, w where attitude and NED velocity are both known; returns the note."""
+    have_att = all(c in d for c in (S.PHI, S.THETA, S.PSI)) and d[[S.PHI, S.THETA, S.PSI]].notna().any().all()
+    if not have_att or vn is None:
+        return VELOCITY_NOTE_GROUND
+    d[S.BODY_U], d[S.BODY_V], d[S.BODY_W] = body_velocity(d[S.PHI], d[S.THETA], d[S.PSI], vn, ve, vd)
+    return VELOCITY_NOTE_BODY.format(source=source)
+
+
+def ground_from_ned(vn, ve, vd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ground speed, track (deg true), vertical rate (positive climbing)."""
+    vn, ve, vd = (np.asarray(a, dtype=float) for a in (vn, ve, vd))
+    return np.hypot(vn, ve), np.degrees(np.arctan2(ve, vn)) % 360.0, -vd
+
+
+def make_trace(d: pd.DataFrame, source: str, fmt: str, aircraft: dict, meta: dict,
+               quality: list[Finding]) -> Trace:
+    """The Trace: columns in a stable order, body velocity basis recorded where present."""
+    front = [c for c in (S.TIME, S.LAT, S.LON, S.ALT, S.ALT_GEOMETRIC, S.GROUNDSPEED, S.TRACK,
+                         S.VERTICAL_RATE, S.AIRSPEED, *S.ATTITUDE, S.BODY_U, S.BODY_V, S.BODY_W, S.LINE)
+             if c in d]
+    d = d[front + [c for c in d.columns if c not in front]].reset_index(drop=True)
+    trace = Trace(data=d, source=str(source), format=fmt, aircraft=aircraft, alt_datum="msl",
+                  quality=list(quality), meta=dict(meta))
+    return trace

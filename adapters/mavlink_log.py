@@ -1,0 +1,338 @@
+"""MAVLink telemetry logs (``.tlog``, as QGroundControl and MAVProxy write them), via pymavlink.
+
+A tlog is a sequence of records: an 8-byte big-endian timestamp (µs since the Unix epoch,
+when the ground station received the packet) followed by one MAVLink 1 (0xFE) or MAVLink 2
+(0xFD) packet.  pymavlink's ``mavlink_connection`` opens it as an mmap-indexed log; we ask it
+only for the message types we use (``recv_match(type=[...])`` skips the rest through its
+index, which is what makes a large tlog quick to read).
+
+Signals, one Trace per system id that sent positions:
+
+* position: GLOBAL_POSITION_INT (lat/lon 1e-7 deg, ``alt`` mm MSL — the autopilot's fused
+  altitude, vx/vy/vz cm/s NED), falling back to GPS_RAW_INT (GNSS, fix ≥ 3D) when a system
+  sends no GLOBAL_POSITION_INT;
+* attitude: ATTITUDE (rad -> deg, rates rad/s -> deg/s), interpolated onto the position clock;
+* air data: VFR_HUD airspeed (m/s), and its climb where GPS_RAW_INT is the position source;
+* ``alt_geometric``: GPS_RAW_INT altitude (GNSS MSL) beside the fused one.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import pkgutil
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from specmon import signals as S
+from specmon.errors import InputError
+from specmon.trace import Finding, Trace
+
+from . import _logs
+
+FORMAT = "tlog"
+WANTED = ["HEARTBEAT", "GLOBAL_POSITION_INT", "GPS_RAW_INT", "ATTITUDE", "VFR_HUD", "BAD_DATA"]
+POSITION_TYPES = ("GLOBAL_POSITION_INT", "GPS_RAW_INT")
+MAV_AUTOPILOT_INVALID = 8  # a ground station's or a peripheral's heartbeat
+ATTITUDE_MAX_GAP_S = 0.5
+AIR_DATA_MAX_GAP_S = 1.5
+GNSS_MAX_GAP_S = 1.0
+_EPOCH_2000_US = 946_684_800 * 10**6
+_EPOCH_2100_US = 4_102_444_800 * 10**6
+
+
+def sniff(path, head: bytes) -> bool:
+    """Two consecutive tlog records: a plausible µs timestamp, then a MAVLink packet."""
+    ofs = 0
+    for _ in range(2):
+        if len(head) < ofs + 10:
+            return ofs > 0 and len(head) == ofs  # a one-record file
+        tusec = int.from_bytes(head[ofs:ofs + 8], "big")
+        marker, plen = head[ofs + 8], head[ofs + 9]
+        if marker not in (0xFD, 0xFE) or not _EPOCH_2000_US <= tusec <= _EPOCH_2100_US:
+            return False
+        ofs += _record_length(marker, plen, head[ofs + 10] if marker == 0xFD else 0)
+    return True
+
+
+def _record_length(marker: int, payload_len: int, incompat_flags: int) -> int:
+    if marker == 0xFE:
+        return 8 + 8 + payload_len
+    return 8 + 12 + payload_len + (13 if incompat_flags & 0x01 else 0)
+
+
+def known_dialects() -> list[str]:
+    from pymavlink.dialects import v20
+    return sorted(m.name for m in pkgutil.iter_modules(v20.__path__) if not m.name.startswith("_"))
+
+
+def _check_dialect(dialect: str, source: str) -> None:
+    try:
+        importlib.import_module(f"pymavlink.dialects.v20.{dialect}")
+    except ModuleNotFoundError:
+        raise InputError(f"unknown MAVLink dialect {dialect!r}; pymavlink knows "
+                         f"{', '.join(known_dialects())}", source, "--dialect") from None
+
+
+def read(path, sysid: int | None = None, dialect: str = "ardupilotmega", **_options) -> list[Trace]:
+    """One Trace per system that sent positions (or only ``sysid``)."""
+    source = str(path)
+    if not os.path.isfile(source):
+        raise InputError("no such file", source)
+    size = os.path.getsize(source)
+    if size == 0:
+        raise InputError("empty file", source)
+    _check_dialect(dialect, source)
+    from pymavlink import mavutil
+
+    rows: dict[tuple[int, str], list[tuple]] = defaultdict(list)
+    heartbeats: dict[int, dict] = {}
+    bad_data: list[tuple[float, str]] = []
+    with _logs.quiet():
+        try:
+            conn = mavutil.mavlink_connection(source, dialect=dialect)
+        except Exception as exc:  # pymavlink raises anything from OSError to struct.error
+            raise InputError(f"pymavlink cannot open it as a MAVLink log: {exc}", source) from None
+        try:
+            _collect(conn, rows, heartbeats, bad_data)
+            index = _packet_index(conn, size)
+        finally:
+            conn.close()
+
+    quality = _file_findings(index, size, bad_data, source)
+    systems = sorted({sid for (sid, mtype) in rows if mtype in POSITION_TYPES})
+    if not systems:
+        counts = Counter({mtype: len(v) for (sid, mtype), v in rows.items()})
+        seen = ", ".join(f"{k} ×{n}" for k, n in counts.most_common()) or "no decodable MAVLink message"
+        raise InputError(f"no position messages (GLOBAL_POSITION_INT or GPS_RAW_INT) in the log; "
+                         f"it has {seen}", source)
+    if sysid is not None:
+        if sysid not in systems:
+            raise InputError(f"no positions from system {sysid} in the log; systems with positions: "
+                             f"{', '.join(map(str, systems))}", source, "--sysid")
+        systems = [sysid]
+    return [_trace_for(sid, rows, heartbeats.get(sid, {}), index, quality, source, dialect, systems)
+            for sid in systems]
+
+
+# --- reading -----------------------------------------------------------------------------
+
+def _collect(conn, rows, heartbeats, bad_data) -> None:
+    """Pull the wanted messages out; field access stays in this one loop for speed."""
+    while True:
+        msg = conn.recv_match(type=WANTED)
+        if msg is None:
+            return
+        mtype = msg.get_type()
+        t = msg._timestamp
+        ofs = getattr(conn, "offset", -1)  # mavmmaplog: byte offset of this record
+        if mtype == "BAD_DATA":
+            bad_data.append((t, str(getattr(msg, "reason", ""))))
+            continue
+        sid = msg.get_srcSystem()
+        if mtype == "GLOBAL_POSITION_INT":
+            rows[sid, mtype].append((t, msg.lat, msg.lon, msg.alt, msg.relative_alt,
+                                     msg.vx, msg.vy, msg.vz, ofs))
+        elif mtype == "GPS_RAW_INT":
+            rows[sid, mtype].append((t, msg.lat, msg.lon, msg.alt, msg.vel, msg.cog, msg.fix_type, ofs))
+        elif mtype == "ATTITUDE":
+            rows[sid, mtype].append((t, msg.roll, msg.pitch, msg.yaw,
+                                     msg.rollspeed, msg.pitchspeed, msg.yawspeed))
+        elif mtype == "VFR_HUD":
+            rows[sid, mtype].append((t, msg.airspeed, msg.groundspeed, msg.climb, msg.alt))
+        elif mtype == "HEARTBEAT":
+            rows[sid, mtype].append((t,))
+            if msg.autopilot != MAV_AUTOPILOT_INVALID and sid not in heartbeats:
+                heartbeats[sid] = {"type": _enum("MAV_TYPE", msg.type),
+                                   "autopilot": _enum("MAV_AUTOPILOT", msg.autopilot),
+                                   "compid": msg.get_srcComponent()}
+
+
+def _enum(name: str, value: int) -> str:
+    from pymavlink import mavutil
+    entry = mavutil.mavlink.enums.get(name, {}).get(value)
+    return entry.name.removeprefix(f"{name}_") if entry is not None else str(value)
+
+
+class _Index:
+    """Every record pymavlink's indexer recognised: offset, length, receive time."""
+
+    def __init__(self, offsets: np.ndarray, lengths: np.ndarray, times: np.ndarray):
+        order = np.argsort(offsets, kind="stable")
+        self.offsets, self.lengths, self.times = offsets[order], lengths[order], times[order]
+
+    def message_number(self, offsets) -> np.ndarray:
+        return np.searchsorted(self.offsets, np.asarray(offsets, dtype=np.int64))
+
+    def time_before(self, ofs: int) -> float | None:
+        """Receive time of the last record that starts before ``ofs``."""
+        i = int(np.searchsorted(self.offsets, ofs)) - 1
+        return float(self.times[i]) if 0 <= i < len(self.times) else None
+
+    def time_after(self, ofs: int) -> float | None:
+        i = int(np.searchsorted(self.offsets, ofs))
+        return float(self.times[i]) if i < len(self.times) else None
+
+    def plausible(self) -> "_Index":
+        """Drop records whose timestamp is more than a day from the log's median.
+
+        pymavlink's indexer takes any 0xFD/0xFE byte with a known id as a record start, so
+        corrupted bytes yield phantom records; their 8-byte 'timestamps' give them away.
+        """
+        if len(self.times) == 0:
+            return self
+        keep = np.abs(self.times - np.median(self.times)) < 86400.0
+        return _Index(self.offsets[keep], self.lengths[keep], self.times[keep])
+
+
+def _packet_index(conn, size: int) -> _Index | None:
+    """The offsets of the records pymavlink indexed (mavmmaplog only), with their lengths."""
+    offsets_by_type = getattr(conn, "offsets", None)
+    data = getattr(conn, "data_map", None)
+    if not isinstance(offsets_by_type, dict) or data is None:
+        return None
+    offsets = np.fromiter((o for lst in offsets_by_type.values() for o in lst), dtype=np.int64)
+    buf = np.frombuffer(data, dtype=np.uint8)
+    ok = offsets + 10 < size
+    offsets = offsets[ok]
+    marker = buf[offsets + 8].astype(np.int64)
+    plen = buf[offsets + 9].astype(np.int64)
+    flags = buf[np.minimum(offsets + 10, size - 1)].astype(np.int64)
+    lengths = np.where(marker == 0xFE, 16 + plen, 20 + plen + np.where(flags & 1, 13, 0))
+    stamp = np.zeros(len(offsets), dtype=np.float64)
+    for k in range(8):  # big-endian µs, assembled byte by byte (vectorised)
+        stamp = stamp * 256.0 + buf[offsets + k]
+    return _Index(offsets, lengths, stamp * 1e-6).plausible()
+
+
+def _file_findings(index: _Index | None, size: int, bad_data, source: str) -> list[Finding]:
+    out = []
+    if index is not None:
+        data = Path(source).read_bytes() if size < 512 * 2**20 else b""
+        unknown: Counter = Counter()
+        corrupt = []
+        for s in _logs.uncovered(index.offsets, index.lengths, size):
+            known = _unknown_frames(data[s.start:s.end]) if data else None
+            if known:
+                unknown.update(known)
+            else:
+                corrupt.append(s)
+        if unknown:
+            ids = ", ".join(str(i) for i in sorted(unknown))
+            out.append(Finding("dialect", f"{sum(unknown.values())} packets with message ids {ids} "
+                                          f"unknown to the dialect; skipped", severity="info"))
+        out.extend(_logs.stretch_findings(corrupt, index.time_before, index.time_after, "tlog record"))
+        cut = _logs.overrun(index.offsets, index.lengths, size)
+        if cut is not None:
+            out.append(_logs.truncation_finding(cut, size, "tlog record", index.time_before(cut)))
+    if bad_data:
+        reasons = Counter(r.split(" in msgID")[0] for _, r in bad_data)
+        text = "; ".join(f"{n} × {r}" for r, n in reasons.most_common(3))
+        out.append(Finding("corrupt", f"{len(bad_data)} packets failed to decode ({text}); skipped",
+                           bad_data[0][0], bad_data[-1][0], "warning"))
+    return out
+
+
+def _unknown_frames(chunk: bytes) -> Counter | None:
+    """If ``chunk`` is whole tlog records (of ids the dialect lacks), their ids; else None."""
+    ids: Counter = Counter()
+    ofs = 0
+    while ofs < len(chunk):
+        if ofs + 10 > len(chunk) or chunk[ofs + 8] not in (0xFD, 0xFE):
+            return None
+        marker, plen = chunk[ofs + 8], chunk[ofs + 9]
+        if marker == 0xFE:
+            mid = chunk[ofs + 13] if ofs + 14 <= len(chunk) else None
+        else:
+            mid = int.from_bytes(chunk[ofs + 15:ofs + 18], "little") if ofs + 18 <= len(chunk) else None
+        ofs += _record_length(marker, plen, chunk[ofs + 10] if marker == 0xFD else 0)
+        if mid is None or ofs > len(chunk):
+            return None
+        ids[mid] += 1
+    return ids or None
+
+
+# --- one system -> one Trace ---------------------------------------------------------------
+
+def _frame(rows: list[tuple], columns: list[str]) -> pd.DataFrame:
+    return pd.DataFrame.from_records(rows, columns=columns) if rows else pd.DataFrame(columns=columns)
+
+
+def _trace_for(sid: int, rows, heartbeat: dict, index: _Index | None, file_quality: list[Finding],
+               source: str, dialect: str, systems: list[int]) -> Trace:
+    gpi = _frame(rows.get((sid, "GLOBAL_POSITION_INT"), []),
+                 ["t", "lat", "lon", "alt", "relative_alt", "vx", "vy", "vz", "ofs"])
+    gps = _frame(rows.get((sid, "GPS_RAW_INT"), []),
+                 ["t", "lat", "lon", "alt", "vel", "cog", "fix_type", "ofs"])
+    att = _frame(rows.get((sid, "ATTITUDE"), []), ["t", "roll", "pitch", "yaw", "p", "q", "r"])
+    vfr = _frame(rows.get((sid, "VFR_HUD"), []), ["t", "airspeed", "groundspeed", "climb", "alt"])
+    gpi = gpi[(gpi["lat"] != 0) | (gpi["lon"] != 0)]  # autopilots send zeros before the first fix
+    gps_fix = gps[gps["fix_type"] >= 3]
+    quality: list[Finding] = list(file_quality)
+    notes: dict[str, str] = {}
+    vned = None
+
+    if len(gpi):
+        t = gpi["t"].to_numpy(dtype=float)
+        d = pd.DataFrame({S.TIME: t, S.LAT: gpi["lat"] * 1e-7, S.LON: gpi["lon"] * 1e-7,
+                          S.ALT: gpi["alt"] * 1e-3})
+        vn, ve, vd = (gpi[c].to_numpy(dtype=float) * 0.01 for c in ("vx", "vy", "vz"))
+        d[S.GROUNDSPEED], d[S.TRACK], d[S.VERTICAL_RATE] = _logs.ground_from_ned(vn, ve, vd)
+        vned, vsource = (vn, ve, vd), "GLOBAL_POSITION_INT vx/vy/vz"
+        ofs = gpi["ofs"].to_numpy()
+        notes["altitude_note"] = "alt = GLOBAL_POSITION_INT.alt (autopilot's fused altitude, m MSL)"
+        if len(gps_fix):
+            d[S.ALT_GEOMETRIC] = _logs.onto(t, gps_fix["t"], gps_fix["alt"] * 1e-3, GNSS_MAX_GAP_S)
+            notes["altitude_note"] += "; alt_geometric = GPS_RAW_INT.alt (GNSS, m MSL)"
+        position_source = "GLOBAL_POSITION_INT"
+    elif len(gps_fix):
+        t = gps_fix["t"].to_numpy(dtype=float)
+        d = pd.DataFrame({S.TIME: t, S.LAT: gps_fix["lat"] * 1e-7, S.LON: gps_fix["lon"] * 1e-7,
+                          S.ALT: gps_fix["alt"] * 1e-3})
+        d[S.ALT_GEOMETRIC] = d[S.ALT]
+        vel = gps_fix["vel"].to_numpy(dtype=float)
+        cog = gps_fix["cog"].to_numpy(dtype=float)
+        d[S.GROUNDSPEED] = np.where(vel == 65535, np.nan, vel * 0.01)  # UINT16_MAX: unknown
+        d[S.TRACK] = np.where(cog == 65535, np.nan, cog * 0.01)
+        d[S.VERTICAL_RATE] = _logs.onto(t, vfr["t"], vfr["climb"], AIR_DATA_MAX_GAP_S) if len(vfr) else np.nan
+        trk = np.radians(d[S.TRACK].to_numpy(dtype=float))
+        gs = d[S.GROUNDSPEED].to_numpy(dtype=float)
+        vned, vsource = (gs * np.cos(trk), gs * np.sin(trk), -d[S.VERTICAL_RATE].to_numpy(dtype=float)), \
+            "GPS_RAW_INT vel/cog with VFR_HUD climb"
+        ofs = gps_fix["ofs"].to_numpy()
+        notes["altitude_note"] = "alt = GPS_RAW_INT.alt (GNSS, m MSL); no GLOBAL_POSITION_INT in the log"
+        quality.append(Finding("source", "no GLOBAL_POSITION_INT from this system: positions from "
+                                         "GPS_RAW_INT (5 Hz GNSS, fix ≥ 3D)", severity="info"))
+        position_source = "GPS_RAW_INT"
+    else:
+        raise InputError(f"system {sid} sent GPS_RAW_INT without a 3D fix and no GLOBAL_POSITION_INT: "
+                         "no usable position", source)
+
+    if len(att):
+        at = att["t"].to_numpy(dtype=float)
+        d[S.PHI] = _logs.onto(t, at, np.degrees(att["roll"]), ATTITUDE_MAX_GAP_S)
+        d[S.THETA] = _logs.onto(t, at, np.degrees(att["pitch"]), ATTITUDE_MAX_GAP_S)
+        d[S.PSI] = _logs.onto(t, at, np.degrees(att["yaw"]) % 360.0, ATTITUDE_MAX_GAP_S, angle=True)
+        for col, src in ((S.P, "p"), (S.Q, "q"), (S.R, "r")):
+            d[col] = _logs.onto(t, at, np.degrees(att[src]), ATTITUDE_MAX_GAP_S)
+    if len(vfr):
+        d[S.AIRSPEED] = _logs.onto(t, vfr["t"], vfr["airspeed"], AIR_DATA_MAX_GAP_S)
+    d[S.LINE] = (1 + index.message_number(ofs)) if index is not None and (ofs >= 0).all() \
+        else np.arange(1, len(d) + 1)
+    notes["velocity_note"] = _logs.add_body_velocity(d, *vned, source=vsource)
+    d, dropped = _logs.clean_positions(d)
+    quality.extend(dropped)
+    if len(d) == 0:
+        raise InputError(f"system {sid}: no valid position left after dropping impossible samples", source)
+
+    counts = {mtype: len(rows.get((sid, mtype), [])) for mtype in WANTED if mtype != "BAD_DATA"}
+    aircraft = {"sysid": sid, **{k: heartbeat[k] for k in ("type", "autopilot") if k in heartbeat}}
+    meta = {"position_source": position_source, "dialect": dialect, "message_counts": counts,
+            "systems": systems, "time_basis": "POSIX s (tlog receive timestamps)",
+            "line_basis": "number of the record in the tlog (1-based)", **notes}
+    return _logs.make_trace(d, source, FORMAT, aircraft, meta, quality)
+
+
