@@ -116,6 +116,8 @@ class Window:
     unknown_after: np.ndarray  # bool per sample: a gap of unknown behaviour follows it
     open_end: bool  # the data end before h ≤ h_f: the future is unknown
     gap_reasons: list[str] = field(default_factory=list)
+    # when heights are unusable the window ends by distance instead: ψ per sample given here
+    psi: np.ndarray | None = None
 
 
 def spec_margins(spec: BoundSpec, columns: dict, values: dict):
@@ -164,12 +166,12 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
         unavailable.setdefault(p, f"parameter {p} has no value")
 
     # until right-hand side ψ, with phantom unknown samples after gaps and at an open end
-    psi = None
-    if spec.formula is not None:
+    psi = window.psi
+    if spec.formula is not None and psi is None:
         f = spec.formula
-        if f.signal in unavailable:
+        if f.signal not in cols:
             psi = np.full(n, np.nan)
-        else:
+        else:  # even when the signal is only approximate (unavailable), it still ends the window
             psi = np.asarray(f.upper.bind(values)(cols), dtype=float) - cols[f.signal]
             psi = np.broadcast_to(psi, (n,)).astype(float)
 
@@ -244,7 +246,8 @@ def _judge(sid, name, formula, margin, norm, psi, extend, window, t, x, h, signa
                  "h": float(h[i]) if h is not None else None, "margin": float(judged[i])}
     intervals = _intervals(judged, t, x)
     finite_norm = norm[:end][np.isfinite(norm[:end])] if norm is not None else np.array([])
-    return Verdict(sid, name, formula, status, None if np.isnan(value) else value, lower, upper,
+    exact = lower == upper  # decided on complete data: the robustness is a number, else an interval
+    return Verdict(sid, name, formula, status, value if exact else None, lower, upper,
                    float(finite_norm.min()) if len(finite_norm) else None, first, intervals,
                    "; ".join(reasons), margin, norm, signal, envelope)
 

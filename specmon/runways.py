@@ -42,6 +42,14 @@ class Runway:
     airport_name: str = ""
     source: str = "OurAirports (bundled extract, 2022-10-11)"
     closed: bool = False
+    end_elevation_m: float = float("nan")  # elevation at the far end (runway slope), m MSL
+
+    def elevation_at(self, x):
+        """Runway surface elevation at frame coordinate ``x`` (negative past the threshold)."""
+        if not (self.length_m > 0) or self.end_elevation_m != self.end_elevation_m:
+            return self.elevation_m + 0.0 * x
+        frac = min_max(-x / self.length_m)
+        return self.elevation_m + (self.end_elevation_m - self.elevation_m) * frac
 
     @property
     def name(self) -> str:
@@ -54,6 +62,10 @@ class Runway:
 
     def to_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__} | {"name": self.name}
+
+
+def min_max(v):
+    return np.clip(v, 0.0, 1.0)
 
 
 def destination(lat: float, lon: float, bearing_deg: float, distance_m: float) -> tuple[float, float]:
@@ -165,7 +177,7 @@ def _row_to_runway(row: pd.Series, source: str) -> Runway:
         width_m=_f(row.get("width_ft")) * FT, displaced_m=displaced,
         surface=str(row.get("surface", "") or ""),
         airport_name=str(row.get("airport_name", "") or ""),
-        source=source, closed=bool(_f(row.get("closed"), 0.0)),
+        source=source, closed=bool(_f(row.get("closed"), 0.0)), end_elevation_m=elev_far,
     )
 
 

@@ -1,0 +1,247 @@
+"""Approaches in a track: which runway, where each approach starts and ends, the altitude
+datum, and the final-approach window that the specifications judge.
+
+Detection uses the track alone: a sample is *aligned* with a runway when it lies in a
+cone around the extended centreline (wider than Φ4's, so that the specification, not the
+detector, judges lateral deviations), heads along the landing direction and is not far
+above the field.  Runs of aligned samples are approaches; overlapping runs for parallel
+runways go to the runway the aircraft is closest to over the last few kilometres.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import frame
+from . import signals as S
+from .errors import NoApproachError
+from .runways import Runway, RunwayDatabase
+from .trace import Datum, Trace
+from .units import FT, pressure_to_qnh_offset_m
+
+ALIGN_CONE_DEG = 3.0  # detection cone half-angle around the centreline (Φ4 uses 2°)
+ALIGN_CONE_BASE_M = 3048.0  # the cone's apex sits this far past the threshold, like Φ4's d_r
+ALIGN_HEADING_DEG = 30.0  # track within this of the runway heading
+MAX_APPROACH_X_M = 25_000.0
+MAX_APPROACH_H_M = 1500.0  # above the threshold (generous: the datum is not known yet)
+MERGE_GAP_S = 30.0  # aligned runs closer than this are one approach
+SEARCH_RADIUS_M = 30_000.0
+DATUM_MAX_UNCERTAINTY_M = 15.0  # beyond this (50 ft) Φ5 is not judged
+# Pressure altitude reported on the ground differs from the runway elevation by more than the
+# 25-ft steps: antenna and static-port height, ground effect on the static pressure. The 20
+# OpenSky landings of 2021-10-07 at Paris give offsets with a spread of about 5 m for one QNH.
+GROUND_ALT_ERROR_M = 5.0
+
+
+@dataclass
+class Segment:
+    """One approach: rows [start, stop] of the cleaned track, towards ``runway``."""
+
+    runway: Runway
+    start: int
+    stop: int
+    outcome: str  # landed | touch-and-go | go-around | truncated
+    median_abs_y: float
+    score: int
+
+
+def _relative_track(trace: Trace, runway: Runway, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    if trace.has(S.TRACK):
+        trk = trace.data[S.TRACK].to_numpy(dtype=float)
+        rel = frame.relative_heading(trk, runway)
+        if not np.isnan(rel).all():
+            return np.where(np.isnan(rel), 0.0, rel)
+    # no track column: heading from successive positions in the frame
+    dx, dy = np.gradient(-x), np.gradient(y)
+    return np.degrees(np.arctan2(-dy, dx))
+
+
+def aligned_mask(trace: Trace, runway: Runway, offset_m: float = 0.0):
+    d = trace.data
+    x, y, h = frame.position(d[S.LAT], d[S.LON], d[S.ALT].to_numpy(dtype=float) + offset_m, runway)
+    rel = _relative_track(trace, runway, x, y)
+    length = runway.length_m if runway.length_m > 0 else 3000.0
+    cone = (np.maximum(x, 0.0) + ALIGN_CONE_BASE_M) * math.tan(math.radians(ALIGN_CONE_DEG))
+    width = max(runway.width_m if runway.width_m > 0 else 45.0, 45.0)
+    on_runway = (x <= 0) & (x > -length) & (np.abs(y) < width)
+    low = ~(h > MAX_APPROACH_H_M)  # NaN altitude (on ground in FR24) counts as low
+    ok = (x > -length) & (x < MAX_APPROACH_X_M) & (np.abs(y) < cone) & (np.abs(rel) < ALIGN_HEADING_DEG) & low
+    return ok | (on_runway & (np.abs(rel) < 60.0)), x, y, h
+
+
+def _runs(mask: np.ndarray, t: np.ndarray, merge_gap: float) -> list[tuple[int, int]]:
+    idx = np.flatnonzero(mask)
+    if not len(idx):
+        return []
+    runs = []
+    start = prev = idx[0]
+    for i in idx[1:]:
+        if t[i] - t[prev] > merge_gap:
+            runs.append((start, prev))
+            start = i
+        prev = i
+    runs.append((start, prev))
+    return runs
+
+
+def candidate_runways(trace: Trace, db: RunwayDatabase) -> list[Runway]:
+    d = trace.data
+    alt = d[S.ALT].to_numpy(dtype=float)
+    order = np.argsort(np.where(np.isnan(alt), -np.inf, alt))  # lowest (and unknown) first
+    picks = order[: max(1, len(order) // 3)]
+    picks = picks[np.linspace(0, len(picks) - 1, min(len(picks), 12)).astype(int)]
+    found: dict[str, Runway] = {}
+    lat, lon = d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float)
+    for i in sorted(set(picks.tolist()) | {len(d) - 1}):
+        if np.isnan(lat[i]) or np.isnan(lon[i]):
+            continue
+        for rw in db.near(lat[i], lon[i], SEARCH_RADIUS_M):
+            if not rw.closed and not math.isnan(rw.heading_deg) and "H" not in rw.ident.upper()[-1:]:
+                found.setdefault(rw.name, rw)
+    return list(found.values())
+
+
+def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runway | None = None) -> list[Segment]:
+    """All approaches in ``trace`` (cleaned, geodetic), in time order."""
+    if len(trace) < 2:
+        raise NoApproachError("a single point cannot hold an approach", trace.source)
+    runways = [runway] if runway is not None else candidate_runways(trace, db or RunwayDatabase.bundled())
+    if not runways:
+        raise NoApproachError("no runway within 30 km of the track's lowest points: the track approaches "
+                              "no known runway (give --runway or --runway-threshold)", trace.source)
+    t = trace.t
+    segments: list[Segment] = []
+    for rw in runways:
+        mask, x, y, h = aligned_mask(trace, rw)
+        for a, b in _runs(mask, t, MERGE_GAP_S):
+            near = (x[a:b + 1] < 5000) & (x[a:b + 1] > -500)
+            if b - a < 2 or not near.any():
+                continue
+            if np.nanmin(x[a:b + 1]) > 4000:
+                continue
+            score = int(((x[a:b + 1] > 0) & (x[a:b + 1] < 10_000)).sum())
+            med_y = float(np.median(np.abs(y[a:b + 1][near])))
+            segments.append(Segment(rw, int(a), int(b), "", med_y, score))
+    if not segments:
+        where = f" near {', '.join(sorted({r.airport for r in runways}))}" if runways else ""
+        raise NoApproachError(f"the track approaches no runway{where}: never aligned with an extended centreline "
+                              "while descending towards the threshold", trace.source)
+    # overlapping segments (parallel runways, or a runway and its neighbour) keep the closest fit
+    segments.sort(key=lambda s: (s.median_abs_y, -s.score))
+    chosen: list[Segment] = []
+    for s in segments:
+        if all(s.stop < c.start or s.start > c.stop for c in chosen):
+            chosen.append(s)
+    chosen.sort(key=lambda s: s.start)
+    for s in chosen:
+        s.outcome = _outcome(trace, s)
+    return chosen
+
+
+def _outcome(trace: Trace, seg: Segment) -> str:
+    d = trace.data
+    x, _, _ = frame.position(d[S.LAT], d[S.LON], d[S.ALT].to_numpy(float), seg.runway)
+    part = slice(seg.start, seg.stop + 1)
+    alt = d[S.ALT].to_numpy(float)
+    ground = d[S.ONGROUND].to_numpy(dtype=float) > 0.5 if S.ONGROUND in d else np.zeros(len(d), bool)
+    gs = d[S.GROUNDSPEED].to_numpy(float) if S.GROUNDSPEED in d else np.full(len(d), np.nan)
+    past = x[part] < 0
+    on_ground = ground[part] & past
+    landed = on_ground.sum() >= 2 or (past & (gs[part] < 40.0)).any()
+    stale = trace.meta.get("stale_rows")
+    if not landed and stale is not None and len(stale) and S.ONGROUND in stale.columns:
+        t_end = trace.t[seg.stop]
+        late = stale[(stale[S.TIME] > trace.t[seg.start]) & (stale[S.TIME] <= t_end + 120.0)]
+        landed = int((late[S.ONGROUND].astype(float) > 0.5).sum()) >= 3 and seg.stop >= len(d) - 1
+    after = alt[seg.stop + 1:]
+    seg_alt = alt[part]
+    lowest = np.nanmin(seg_alt) if np.isfinite(seg_alt).any() else np.nan
+    climbs = np.isfinite(lowest) and (
+        (np.isfinite(after).any() and np.nanmax(after) > lowest + 150.0)
+        or np.nanmax(seg_alt[np.nanargmin(seg_alt):]) > lowest + 150.0)
+    if landed:
+        return "touch-and-go" if climbs else "landed"
+    if climbs:
+        return "go-around"
+    return "truncated"
+
+
+def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None) -> Datum:
+    """The offset that turns the source altitude into altitude MSL, and how sure it is."""
+    rw = seg.runway
+    if trace.alt_datum in ("msl", "threshold"):
+        return Datum("msl", 0.0, 0.0, f"source altitude is {trace.alt_datum.upper()} ({trace.format or 'trace'})")
+    if qnh_hpa is not None:
+        off = pressure_to_qnh_offset_m(qnh_hpa)
+        return Datum("qnh", off, 12.5 * FT / 2, f"pressure altitude corrected to QNH {qnh_hpa:g} hPa")
+    d = trace.data
+    part = slice(seg.start, seg.stop + 1)
+    x, y, _ = frame.position(d[S.LAT], d[S.LON], d[S.ALT].to_numpy(float), rw)
+    alt = d[S.ALT].to_numpy(float)
+    width = max(rw.width_m if rw.width_m > 0 else 45.0, 30.0)
+    length = rw.length_m if rw.length_m > 0 else 2000.0
+    ground_flag = d[S.ONGROUND].to_numpy(dtype=float) > 0.5 if S.ONGROUND in d else np.zeros(len(d), bool)
+    idx = np.arange(len(d))
+    on_runway = (x < -100.0) & (x > -length) & (np.abs(y) < width) & np.isfinite(alt) \
+        & (idx >= seg.start) & (idx <= seg.stop + 30)
+    cand = on_runway & ground_flag
+    if cand.sum() >= 3:
+        lowest = np.nanmin(alt[cand])
+        cand &= alt < lowest + 15.0  # a wrong on-ground flag at height is not the ground
+    if cand.sum() >= 3:
+        diffs = rw.elevation_at(x[cand]) - alt[cand]
+        off = float(np.median(diffs))
+        mad = 1.4826 * float(np.median(np.abs(diffs - off)))
+        unc = math.sqrt(mad ** 2 + (25 * FT) ** 2 / 12 + GROUND_ALT_ERROR_M ** 2)  # spread, 25-ft steps, ground error
+        return Datum("touchdown", off, unc, f"{int(cand.sum())} on-ground samples on the runway "
+                     f"against its elevation ({rw.elevation_m:.1f} m)")
+    # on-ground altitudes after the position froze (stale rows): on the runway, x unknown
+    stale = trace.meta.get("stale_rows")
+    if stale is not None and len(stale) and S.ONGROUND in stale.columns:
+        t_end = trace.t[seg.stop]
+        st = stale[(stale[S.TIME] >= trace.t[seg.start]) & (stale[S.TIME] <= t_end + 120.0)
+                   & (stale[S.ONGROUND].astype(float) > 0.5) & stale[S.ALT].notna()]
+        if len(st) >= 3:
+            st_alt = st[S.ALT].to_numpy(float)
+            st_alt = st_alt[st_alt < st_alt.min() + 15.0]
+            elev = float(np.nanmean([rw.elevation_m, rw.elevation_at(-length)]))
+            slope = abs(float(rw.elevation_at(-length)) - rw.elevation_m) / 2
+            off = float(elev - np.median(st_alt))
+            mad = 1.4826 * float(np.median(np.abs(st_alt - np.median(st_alt))))
+            unc = math.sqrt(mad ** 2 + (25 * FT) ** 2 / 12 + GROUND_ALT_ERROR_M ** 2 + slope ** 2)
+            return Datum("touchdown", off, unc, f"{len(st_alt)} on-ground altitudes reported after the position "
+                         f"froze, against the runway's mean elevation ({elev:.1f} m)")
+    # the transition to the ground: the last airborne fix and the first on-ground one
+    ground_idx = np.flatnonzero(ground_flag & (idx >= seg.start) & (idx <= seg.stop + 30) & (x < 200.0))
+    if len(ground_idx):
+        g = ground_idx[0]
+        air = np.flatnonzero(np.isfinite(alt[:g]) & ~ground_flag[:g])
+        if len(air) >= 2:
+            a = air[-1]
+            rate = _descent_rate(trace.t, alt, air[-4:])
+            alt_hi = alt[a]
+            alt_lo = alt[a] - max(rate, 0.0) * (trace.t[g] - trace.t[a])
+            td = 0.5 * (alt_hi + alt_lo)
+            unc = math.sqrt(((alt_hi - alt_lo) / 2) ** 2 + (25 * FT) ** 2 / 12 + GROUND_ALT_ERROR_M ** 2)
+            return Datum("touchdown", float(rw.elevation_at(min(x[g], 0.0)) - td), unc,
+                         f"touchdown between the fixes at lines {_line(d, a)} and {_line(d, g)}")
+    return Datum("unresolved", 0.0, math.inf, "the track has no on-ground samples on the runway and no "
+                 "touchdown, and no --qnh was given: height above the threshold is not known")
+
+
+def _line(d, i: int) -> int:
+    return int(d[S.LINE].iloc[i]) if S.LINE in d.columns else i + 1
+
+
+def _descent_rate(t: np.ndarray, alt: np.ndarray, rows: np.ndarray) -> float:
+    if len(rows) < 2:
+        return 0.0
+    slope = np.polyfit(t[rows] - t[rows[0]], alt[rows], 1)[0]
+    return float(-slope)
+
+
+def usable(datum: Datum) -> bool:
+    return datum.resolved and datum.uncertainty_m <= DATUM_MAX_UNCERTAINTY_M

@@ -1,0 +1,221 @@
+"""The offline pipeline: a track in, per approach a window, a datum and verdicts out.
+
+    clean -> find approaches -> per approach: datum -> runway frame -> airspeed basis
+          -> window (gate .. h ≤ h_f) -> evaluate the specification file -> ApproachResult
+
+No I/O here beyond what callers pass in; the CLI reads files and writes reports.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import __version__
+from . import signals as S
+from .aircraft import AircraftProfile, lookup
+from .approach import Segment, estimate_datum, find_approaches, usable
+from .errors import InputError
+from .monitor import Window, evaluate
+from .quality import clean, default_max_gap, gaps
+from .result import ApproachResult, FlightResult, WindowInfo
+from .runways import Runway, RunwayDatabase
+from .spec import Spec
+from .stl import evaluate_stl
+from .trace import Datum, Finding, Trace
+from .units import FT
+
+DEFAULT_GATE_M = 1000 * FT
+
+
+@dataclass
+class CheckOptions:
+    spec: Spec
+    vso_mps: float | None = None
+    aircraft: AircraftProfile | None = None
+    runway: Runway | None = None  # override: judge every approach against this runway
+    runway_source: str = ""
+    qnh_hpa: float | None = None
+    wind: tuple[float, float] | None = None  # (from, deg true; speed, m/s)
+    from_x: float | None = None  # the paper's window: x < from_x (m)
+    gate_height_m: float = DEFAULT_GATE_M
+    max_gap_s: float | None = None
+    overrides: dict[str, float] = field(default_factory=dict)  # --set NAME=VALUE
+    db: RunwayDatabase | None = None
+    datum_hint: Datum | None = None  # e.g. from other flights at the same airport and time
+
+
+def check_trace(trace: Trace, opts: CheckOptions) -> FlightResult:
+    """Judge every approach in one aircraft's track; bad input raises InputError."""
+    result = FlightResult(trace.source, trace.label, trace.format, dict(trace.aircraft),
+                          spec_name=opts.spec.name, tool_version=__version__)
+    if len(trace) == 0:
+        raise InputError("no samples", trace.source)
+    cleaned = clean(trace)
+    result.quality = list(cleaned.quality)
+    if trace.in_runway_frame and trace.runway is not None and opts.runway is None:
+        segments = [Segment(trace.runway, 0, len(cleaned) - 1, cleaned.meta.get("outcome", "landed"), 0.0, 0)]
+        runway_source = f"trace file ({trace.runway.source})"
+    else:
+        segments = find_approaches(cleaned, opts.db, opts.runway)
+        runway_source = opts.runway_source or ("detected from the track" if opts.runway is None else "given")
+    for k, seg in enumerate(segments, 1):
+        result.approaches.append(_judge_approach(cleaned, seg, k, runway_source, opts))
+    return result
+
+
+def _vso(trace: Trace, opts: CheckOptions) -> tuple[float | None, str]:
+    if opts.vso_mps is not None:
+        return opts.vso_mps, "V_so from --vso"
+    if opts.aircraft is not None:
+        return opts.aircraft.vso_mps, f"V_so of {opts.aircraft.type}: {opts.aircraft.source}"
+    prof = lookup(str(trace.aircraft.get("type") or "")) if trace.aircraft.get("type") else None
+    if prof is not None:
+        return prof.vso_mps, f"V_so of {prof.type} (type from the data): {prof.source}"
+    if "V_so" in opts.overrides:
+        return opts.overrides["V_so"], "V_so from --set"
+    return None, ""
+
+
+def _judge_approach(cleaned: Trace, seg: Segment, index: int, runway_source: str, opts: CheckOptions) -> ApproachResult:
+    rw = seg.runway
+    notes: list[str] = []
+    if cleaned.in_runway_frame and cleaned.runway is not None and opts.runway is None:
+        framed = cleaned
+        datum = cleaned.datum or Datum("msl", 0.0, 0.0, "trace file in the runway frame")
+    else:
+        datum = estimate_datum(cleaned, seg, opts.qnh_hpa)
+        if not usable(datum) and opts.datum_hint is not None:
+            datum = opts.datum_hint
+        stop = min(len(cleaned) - 1, seg.stop + 60)
+        part = cleaned.rows(seg.start, stop + 1)
+        part = _ground_altitudes(part, rw, datum)
+        framed = part.in_frame(rw, datum if datum.resolved else Datum("unresolved", 0.0, math.inf))
+        if cleaned.alt_datum == "pressure" and not usable(datum):
+            notes.append("altitude datum unresolved: the window's heights are raw pressure altitudes (approximate)")
+    framed = _airspeed_basis(framed, rw, opts, notes)
+
+    values = opts.spec.values(opts.overrides)
+    unavailable: dict[str, str] = {}
+    vso, vso_note = _vso(cleaned, opts)
+    if vso is not None:
+        values["V_so"] = vso
+        notes.append(vso_note)
+    elif "V_so" in opts.spec.parameters:
+        unavailable["V_so"] = "V_so unknown: give --aircraft TYPE or --vso SPEED"
+    if not usable(datum):
+        unavailable[S.H] = (f"height above the threshold unknown: {datum.detail}" if not datum.resolved else
+                            f"datum uncertainty ±{datum.uncertainty_m:.0f} m is too large to judge heights")
+
+    window, info, approach_trace = _window(framed, seg, values, opts, heights_known=usable(datum))
+    verdicts = evaluate(window, opts.spec, values, unavailable)
+    for stl in opts.spec.stl:  # STL criteria gate themselves (e.g. "below 1000 ft"): the whole approach
+        verdicts.append(evaluate_stl(stl, approach_trace, values, opts.spec.path, unavailable))
+    return ApproachResult(index, rw, runway_source, seg.outcome, info, datum, verdicts, window.trace,
+                          approach_trace, values, notes, list(window.trace.quality[len(cleaned.quality):]))
+
+
+def _ground_altitudes(part: Trace, rw: Runway, datum: Datum) -> Trace:
+    """On-ground samples without an altitude (Flightradar24 writes 0 there) sit on the runway."""
+    d = part.data
+    if S.ONGROUND not in d.columns or not datum.resolved:
+        return part
+    hole = d[S.ALT].isna().to_numpy() & (d[S.ONGROUND].to_numpy(dtype=float) > 0.5)
+    if not hole.any():
+        return part
+    from .frame import position
+
+    x, _, _ = position(d[S.LAT], d[S.LON], np.zeros(len(d)), rw)
+    d = d.copy()
+    d.loc[hole, S.ALT] = rw.elevation_at(x[hole]) - datum.offset_m
+    return part.with_(data=d)
+
+
+def _airspeed_basis(framed: Trace, rw: Runway, opts: CheckOptions, notes: list[str]) -> Trace:
+    if framed.velocity_basis == "body":
+        notes.append("u, v, w are body-frame velocities from the attitude (the paper's definition)")
+        return framed
+    if opts.wind is not None:
+        wdir, wspd = opts.wind
+        headwind = wspd * math.cos(math.radians(wdir - rw.heading_deg))
+        crosswind = wspd * math.sin(math.radians(wdir - rw.heading_deg))
+        d = framed.data.copy()
+        d[S.U] = d[S.U] + headwind  # air-relative speed along the approach
+        notes.append(f"Φ1 judged on airspeed: ground speed plus the {headwind:+.1f} m/s headwind component of "
+                     f"the wind {wdir:03.0f}°/{wspd / 0.514444:.0f} kt (crosswind {crosswind:+.1f} m/s)")
+        return framed.with_(data=d, airspeed_basis="ground speed + wind")
+    notes.append("Φ1 judged on ground speed (no --wind given): u is the along-approach ground speed")
+    return framed
+
+
+MIN_WINDOW_SAMPLES = 3
+
+
+def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
+            heights_known: bool = True) -> tuple[Window, WindowInfo, Trace]:
+    d = framed.data
+    x, h = d[S.X].to_numpy(float), d[S.H].to_numpy(float)
+    h_f = values.get("h_f", 15 * FT)
+    n_seg = min(seg.stop - seg.start + 1, len(d))  # rows of the approach; the rest is its aftermath
+    psi = None
+    if not heights_known:
+        # heights unknown: gate and end by distance where the nominal 3° path through the aim
+        # point (d past the threshold) is at the gate height and at h_f
+        tan_a = math.tan(math.radians(values.get("alpha", 3.0)))
+        aim = values.get("d", 1000 * FT)
+        x_gate = (opts.from_x if opts.from_x is not None else opts.gate_height_m / tan_a - aim)
+        x_end = h_f / tan_a - aim
+        gate_rows = np.flatnonzero(x[:n_seg] <= x_gate)
+        gate_text = (f"x ≤ {x_gate:.0f} m (heights unknown: where the nominal {values.get('alpha', 3.0):g}° path "
+                     f"is at the gate)")
+        h = np.where(x <= x_end, -np.inf, np.inf)  # ends the window below by distance
+        psi_all = np.where(x <= x_end, np.inf, -np.inf)
+    elif opts.from_x is not None:
+        gate_rows = np.flatnonzero(x[:n_seg] <= opts.from_x)
+        gate_text = f"x ≤ {opts.from_x:g} m (--from-x)"
+    elif framed.meta.get("window_from_x") is not None:
+        fx = float(framed.meta["window_from_x"])
+        gate_rows = np.flatnonzero(x[:n_seg] <= fx)
+        gate_text = f"x ≤ {fx:g} m (from the trace file)"
+    else:
+        gate_rows = np.flatnonzero(h[:n_seg] <= opts.gate_height_m)
+        gate_text = f"established on the centreline and below {opts.gate_height_m / FT:.0f} ft above the threshold"
+    if not len(gate_rows):
+        raise InputError(f"approach {seg.runway.name}: the track never passes the gate ({gate_text}); "
+                         f"it stays above {np.nanmin(h[:n_seg]):.0f} m", framed.source)
+    g = int(gate_rows[0])
+    reached = np.flatnonzero(h[g:] <= h_f)
+    open_end = False
+    if len(reached):
+        end = g + int(reached[0])
+        end_text = "h ≤ h_f" if heights_known else f"x ≤ {x_end:.0f} m (where the nominal path is at h_f)"
+    elif seg.outcome == "go-around":
+        end = g + int(np.nanargmin(h[g:n_seg]))
+        end_text = "go-around (lowest point; h ≤ h_f never reached)"
+    else:
+        end = n_seg - 1
+        end_text = "the data end before h ≤ h_f"
+        open_end = True
+    win = framed.rows(g, end + 1)
+    if not heights_known:
+        psi = psi_all[g:end + 1]
+    if len(win) < MIN_WINDOW_SAMPLES:
+        raise InputError(f"approach to {seg.runway.name}: the final-approach window ({gate_text} to {end_text}) "
+                         f"holds {len(win)} sample(s); at least {MIN_WINDOW_SAMPLES} are needed", framed.source)
+    wt = win.t
+    max_gap = opts.max_gap_s or default_max_gap(framed.t)
+    gap_after = gaps(wt, max_gap)
+    reasons = []
+    for i in np.flatnonzero(gap_after):
+        reasons.append(f"gap of {wt[i + 1] - wt[i]:.0f} s in the data at x = {win[S.X][i]:.0f} m")
+    quality = list(framed.quality)
+    for r in reasons:
+        quality.append(Finding("gap", r, float(wt[0]), None, "warning"))
+    win = win.with_(quality=quality)
+    wx, wh = win[S.X], win[S.H]
+    info = WindowInfo(gate_text, end_text, float(wt[0]), float(wt[-1]), float(wx[0]), float(wx[-1]),
+                      float(wh[0]), float(wh[-1]), len(win))
+    approach_trace = framed.rows(0, end + 1)
+    return Window(win, gap_after, open_end, reasons, psi), info, approach_trace

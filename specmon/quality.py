@@ -1,0 +1,102 @@
+"""Data quality: find and remove what is not a real sample, and say so.
+
+Real ADS-B has repeated stale positions, duplicate timestamps, time going backwards and
+spikes.  A removed sample is never lost silently: each removal is a :class:`Finding`
+naming the source line.  Gaps are not filled here: the monitor turns a gap longer than
+``max_gap`` into unknown behaviour (see :class:`specmon.monitor.Window`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from . import signals as S
+from .runways import haversine_m
+from .trace import Finding, Trace
+
+MAX_SPEED_MPS = 400.0  # faster than any aircraft on approach: a position spike
+MAX_CLIMB_MPS = 60.0  # ~12000 ft/min between consecutive fixes: an altitude spike
+
+
+def _lines(d: pd.DataFrame, mask: np.ndarray, limit: int = 6) -> str:
+    col = d[S.LINE] if S.LINE in d.columns else pd.Series(np.arange(len(d)) + 1)
+    idx = col.to_numpy()[mask]
+    shown = ", ".join(str(int(v)) for v in idx[:limit])
+    return f"line{'s' if len(idx) > 1 else ''} {shown}{' …' if len(idx) > limit else ''}"
+
+
+def clean(trace: Trace) -> Trace:
+    """Drop duplicate/backwards timestamps, stale repeated positions and spikes; keep findings."""
+    d = trace.data
+    findings = list(trace.quality)
+    if len(d) == 0:
+        return trace
+    t = d[S.TIME].to_numpy(dtype=float)
+
+    # time going backwards or repeated: keep the first sample of each instant, in file order
+    running = np.maximum.accumulate(t)
+    backwards = np.concatenate([[False], t[1:] < running[:-1]])
+    dup = np.concatenate([[False], (t[1:] == running[:-1]) & ~backwards[1:]])
+    if backwards.any():
+        findings.append(Finding("backwards", f"time goes backwards at {_lines(d, backwards)}: "
+                                f"{int(backwards.sum())} samples dropped", float(t[backwards][0]), None, "warning"))
+    if dup.any():
+        findings.append(Finding("duplicate", f"{int(dup.sum())} duplicate timestamps dropped "
+                                f"({_lines(d, dup)})", float(t[dup][0]), None, "info"))
+    d = d[~(backwards | dup)].reset_index(drop=True)
+
+    # stale positions: the same lat/lon repeated while time advances (the position is old)
+    if {S.LAT, S.LON} <= set(d.columns) and len(d) > 1:
+        lat, lon = d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float)
+        moving = (d[S.GROUNDSPEED].to_numpy(float) > 5.0) if S.GROUNDSPEED in d else np.ones(len(d), bool)
+        stale = np.concatenate([[False], (lat[1:] == lat[:-1]) & (lon[1:] == lon[:-1]) & moving[1:]])
+        if stale.any():
+            findings.append(Finding("stale", f"{int(stale.sum())} stale repeated positions dropped "
+                                    f"({_lines(d, stale)})", float(d[S.TIME].iloc[np.flatnonzero(stale)[0]]),
+                                    None, "info"))
+            # the altitude of a stale row is often fresh (OpenSky keeps sending it after the
+            # position freezes on the ground): keep those rows aside for the datum estimate
+            stale_rows = d[stale][[c for c in (S.TIME, S.ALT, S.ONGROUND, S.LINE) if c in d.columns]]
+            meta = dict(trace.meta, stale_rows=stale_rows.reset_index(drop=True))
+            trace = trace.with_(meta=meta)
+            d = d[~stale].reset_index(drop=True)
+
+    # spikes: a fix that implies an impossible speed from both neighbours
+    if {S.LAT, S.LON} <= set(d.columns) and len(d) > 2:
+        d, spike_findings = _drop_spikes(d)
+        findings.extend(spike_findings)
+    return trace.with_(data=d, quality=findings)
+
+
+def _drop_spikes(d: pd.DataFrame) -> tuple[pd.DataFrame, list[Finding]]:
+    t = d[S.TIME].to_numpy(float)
+    lat, lon = d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float)
+    alt = d[S.ALT].to_numpy(float) if S.ALT in d else np.zeros(len(d))
+    dt = np.diff(t)
+    dist = haversine_m(lat[:-1], lon[:-1], lat[1:], lon[1:])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fast = (dist / dt > MAX_SPEED_MPS) | (np.abs(np.diff(alt)) / dt > MAX_CLIMB_MPS)
+    fast = np.nan_to_num(fast, nan=False).astype(bool)
+    # a spike is a sample whose links to both neighbours are impossible
+    spike = np.zeros(len(d), bool)
+    spike[1:-1] = fast[:-1] & fast[1:]
+    out = []
+    if spike.any():
+        out.append(Finding("spike", f"{int(spike.sum())} position/altitude spikes dropped ({_lines(d, spike)})",
+                           float(t[spike][0]), None, "warning"))
+    return d[~spike].reset_index(drop=True), out
+
+
+def gaps(t: np.ndarray, max_gap: float) -> np.ndarray:
+    """Bool per sample: the interval after it is longer than ``max_gap`` seconds."""
+    if len(t) < 2:
+        return np.zeros(len(t), bool)
+    return np.append(np.diff(t) > max_gap, False)
+
+
+def default_max_gap(t: np.ndarray) -> float:
+    """Three sampling periods, at least 5 s: 1-Hz ADS-B tolerates 5 s, 10-s FR24 data 30 s."""
+    if len(t) < 2:
+        return 5.0
+    return max(5.0, 3.0 * float(np.median(np.diff(t))))

@@ -1,0 +1,91 @@
+"""Users' own STL specifications, evaluated through rtamt (the reference STL engine).
+
+A ``[[stl]]`` entry of a specification file holds a formula in rtamt's syntax over the
+trace's signals, with parameters written ``{name}`` (substituted with their SI values).
+rtamt's discrete-time monitor needs uniform sampling, so the samples are interpolated onto
+a uniform grid at the median sampling period (time operators' bounds are then in seconds).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+
+import numpy as np
+
+from . import signals as S
+from .errors import InputError
+from .monitor import SATISFIED, UNKNOWN, VIOLATED, Verdict
+from .spec import StlSpec
+from .trace import Trace
+
+_PLACEHOLDER = re.compile(r"\{([A-Za-z_][A-Za-z0-9_]*)\}")
+
+
+def substitute(formula: str, values: dict[str, float], where: str) -> str:
+    def repl(m):
+        name = m.group(1)
+        if name not in values:
+            raise KeyError(name)
+        return repr(float(values[name]))
+    try:
+        return _PLACEHOLDER.sub(repl, formula)
+    except KeyError as exc:
+        raise InputError(f"STL formula uses parameter {{{exc.args[0]}}} that has no value", where) from None
+
+
+def evaluate_stl(spec: StlSpec, trace: Trace, values: dict[str, float], where: str,
+                 unavailable: dict[str, str] | None = None, gap_after: np.ndarray | None = None) -> Verdict:
+    import rtamt  # the reference engine; imported here so that plain checks start fast
+
+    unavailable = unavailable or {}
+    needed_params = set(_PLACEHOLDER.findall(spec.formula))
+    blockers = [unavailable[p] for p in sorted(needed_params) if p in unavailable]
+    missing = sorted(p for p in needed_params if p not in values and p not in unavailable)
+    if missing:
+        blockers.append(f"parameter {', '.join(missing)} has no value")
+    if blockers:
+        return Verdict(spec.id, spec.name, spec.formula, UNKNOWN, None, reason="; ".join(blockers))
+    text = substitute(spec.formula, values, where)
+    numeric = [c for c in trace.data.columns if c != S.TIME and np.issubdtype(trace.data[c].dtype, np.number)]
+    used = [c for c in numeric if re.search(rf"\b{re.escape(c)}\b", text)]
+    blocked = [unavailable[c] for c in used if c in unavailable]
+    if blocked:
+        return Verdict(spec.id, spec.name, spec.formula, UNKNOWN, None, reason="; ".join(blocked))
+    t = trace.t
+    if len(t) < 2:
+        return Verdict(spec.id, spec.name, spec.formula, UNKNOWN, None, reason="fewer than two samples")
+    cols = {c: trace[c] for c in used}
+    good = np.all([np.isfinite(v) for v in cols.values()], axis=0) if cols else np.ones(len(t), bool)
+    period = float(np.median(np.diff(t[good]))) if good.sum() > 1 else 1.0
+    period = max(period, 1e-3)
+    grid = t[good][0] + np.arange(int(math.floor((t[good][-1] - t[good][0]) / period)) + 1) * period
+    mon = rtamt.StlDiscreteTimeOfflineSpecification()
+    mon.name = spec.id
+    for c in used:
+        mon.declare_var(c, "float")
+    mon.spec = text
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            mon.parse()
+            mon.set_sampling_period(period, "s", 0.5)
+            dataset = {"time": (grid - grid[0]).tolist()}
+            for c in used:
+                dataset[c] = np.interp(grid, t[good], cols[c][good]).tolist()
+            rob = mon.evaluate(dataset)
+    except Exception as exc:  # rtamt raises its own and antlr errors: report them as input errors
+        raise InputError(f"STL specification {spec.id}: {type(exc).__name__}: {exc}", where) from None
+    value = float(rob[0][1]) if rob else float("nan")
+    incomplete = (not good.all()) or (gap_after is not None and gap_after.any())
+    if value < 0:
+        status = VIOLATED
+    elif value > 0 and not incomplete:
+        status = SATISFIED
+    else:
+        status = UNKNOWN
+    reason = "gaps or missing values in the data" if status == UNKNOWN and incomplete else ""
+    if status == UNKNOWN and not reason:
+        reason = "robustness exactly 0 (on the boundary)"
+    return Verdict(spec.id, spec.name, spec.formula, status, value, value, value, reason=reason)
