@@ -153,7 +153,7 @@ class Airframe:
         fdm["ic/psi-true-deg"] = runway.heading_deg
         fdm["ic/vt-fps"] = speed_ms / FPS
         fdm["ic/gamma-deg"] = gamma_deg
-        self._set_wind(wind)
+        self._set_wind(Wind())
         fdm.run_ic()
         fdm["propulsion/set-running"] = -1  # every engine running
         if fdm.get_property_manager().hasNode("propulsion/magneto_cmd"):
@@ -173,6 +173,11 @@ class Airframe:
                 f"JSBSim could not trim {self.aircraft} at {speed_ms:.1f} m/s on a "
                 f"{-gamma_deg:.1f}° descent (flaps {config.flaps_norm:.2f}, gear "
                 f"{'down' if config.gear_down else 'up'}); try another --aircraft or speed") from None
+        # JSBSim's trim re-initialises the atmosphere from the initial conditions, whose wind
+        # properties (ic/vw-*) do not hold a set value in 1.2/1.3; so the aircraft is trimmed
+        # in still air and the wind (steady and turbulent) starts blowing at t = 0.  The
+        # transient is over long before the monitored window (x < x0, ~24 s later).
+        self._set_wind(wind)
         return Trim(
             throttle=fdm["fcs/throttle-cmd-norm[0]"], elevator=fdm["fcs/elevator-cmd-norm"],
             aileron=fdm["fcs/aileron-cmd-norm"], rudder=fdm["fcs/rudder-cmd-norm"],
@@ -185,8 +190,9 @@ class Airframe:
         fdm = self.fdm
         # JSBSim's wind vector points where the air goes; a wind "from 240" blows to 060
         to = math.radians(wind.direction_deg + 180.0)
-        fdm["atmosphere/wind-north-fps"] = wind.speed_ms * math.cos(to) / FPS
-        fdm["atmosphere/wind-east-fps"] = wind.speed_ms * math.sin(to) / FPS
+        north, east = wind.speed_ms * math.cos(to) / FPS, wind.speed_ms * math.sin(to) / FPS
+        fdm["atmosphere/wind-north-fps"] = north
+        fdm["atmosphere/wind-east-fps"] = east
         fdm["atmosphere/wind-down-fps"] = 0.0
         severity = TURBULENCE[wind.turbulence]
         fdm["atmosphere/turb-type"] = 3 if severity else 0  # 3: Milspec (Tustin)

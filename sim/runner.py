@@ -1,10 +1,9 @@
 """One approach: scenario in, trace out, hooks watching every control step.
 
 ``run_approach(Scenario(), source=TruthSource(), hooks=[...]) -> RunResult`` is the
-function the CLI and the falsifier call.  :class:`Simulator` keeps the loaded JSBSim models
-between runs (one per aircraft) so that many runs in one process pay the model loading
-once; each run re-initialises and re-trims the model, and the same scenario and seed give
-the same trace bit for bit (tests/test_sim_runner.py).
+function the CLI and the falsifier call; it costs about 8 ms of set-up (model load and
+trim) plus the flight (~0.2 s for the whole approach, bench/bench_sim.py).  The same
+scenario and seed give the same trace bit for bit (tests/test_sim_runner.py).
 """
 
 from __future__ import annotations
@@ -87,21 +86,31 @@ class RunResult:
 
 
 class Simulator:
-    """Loaded JSBSim models, kept between runs (one per aircraft)."""
+    """Runs approaches one after another in one process (the falsifier's loop).
+
+    Each run gets a freshly loaded JSBSim model: re-using one ``FGFDMExec`` through
+    ``reset_to_initial_conditions`` was measured to leave state behind (lat differs by
+    4e-9° at the first sample, 1e-2 m/s after 4 s of turbulence), which breaks "same seed,
+    same trace, bit for bit"; a fresh load costs 8 ms against ~200 ms for the approach.
+    What is shared between runs is what is pure: the runway database (cached) and, here,
+    the resolved runways.
+    """
 
     def __init__(self):
-        self._airframes: dict[tuple[str, float], Airframe] = {}
+        self._runways: dict[str, Runway] = {}
 
     def airframe(self, aircraft: str, dt: float) -> Airframe:
-        key = (aircraft, dt)
-        if key not in self._airframes:
-            self._airframes[key] = Airframe(aircraft, dt=dt)
-        return self._airframes[key]
+        return Airframe(aircraft, dt=dt)
+
+    def runway(self, name: str) -> Runway:
+        if name not in self._runways:
+            self._runways[name] = resolve_runway(name)
+        return self._runways[name]
 
     def run(self, scenario: Scenario, source: StateSource | None = None,
             hooks: Sequence[Callable] = (), keep_samples: bool = True) -> RunResult:
         return run_approach(scenario, source=source, hooks=hooks, simulator=self,
-                            keep_samples=keep_samples)
+                            runway=self.runway(scenario.runway), keep_samples=keep_samples)
 
 
 def resolve_runway(name: str | Runway) -> Runway:
@@ -135,11 +144,10 @@ def run_approach(scenario: Scenario, source: StateSource | None = None,
     dt = steps_per_control / scenario.jsbsim_hz
     rows: list[list[float]] = []
     samples: list[Sample] = []
-    t0 = air.time
     reason = "timeout"
     index = 0
     while True:
-        t = air.time - t0
+        t = index / scenario.control_hz  # exact multiples: no drift from summing dt
         truth = air.state(runway, t)
         seen = source.observe(truth)
         cmd = autoland.step(seen, dt)

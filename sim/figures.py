@@ -1,0 +1,87 @@
+"""The paper's landing-path figures: the path in the vertical and horizontal planes against
+the glidepath (and the Φ5 / Φ4 envelopes), with what the controllers saw when it differs
+from the truth.  matplotlib with the Agg backend (no display needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from specmon import signals as S
+from specmon.trace import Trace
+
+from .glideslope import Glidepath
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def landing_path_figures(trace: Trace, out_dir: str | Path, verdicts=None, stem: str = "landing",
+                         spec_values: dict | None = None) -> list[Path]:
+    """Write ``{stem}-vertical.png`` and ``{stem}-horizontal.png``; return their paths."""
+    plt = _pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    v = dict(alpha=3.0, alpha_h=0.7, d=304.8, t=304.8, beta=2.0, d_r=3048.0) | dict(spec_values or {})
+    sc = trace.meta.get("scenario", {})
+    path = Glidepath(tch_m=float(sc.get("tch_m", trace.runway.tch_m if trace.runway else 6.096)),
+                     gamma_deg=float(sc.get("gamma_deg", 3.0)))
+    x0 = float(trace.meta.get("window_from_x", 800.0))
+    x, y, h = trace[S.X], trace[S.Y], trace[S.H]
+    xs = np.linspace(max(x.max(), x0), min(x.min(), 0.0), 200)
+    tan = lambda deg: np.tan(np.radians(deg))  # noqa: E731
+    label = f"{trace.aircraft.get('type', 'sim')} · {trace.runway.name if trace.runway else ''}"
+    est = trace.has("est_x", "est_h") and not (np.array_equal(trace["est_x"], trace["true_x"])
+                                                and np.array_equal(trace["est_h"], trace["true_h"])
+                                                and np.array_equal(trace["est_y"], trace["true_y"]))
+    files = []
+
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    ax.plot(xs, path.height(xs), "k--", lw=1, label=f"glidepath {path.gamma_deg:g}°, TCH {path.tch_m:.1f} m")
+    ax.fill_between(xs, (xs + v["d"] - v["t"]) * tan(v["alpha"] - v["alpha_h"]),
+                    (xs + v["d"] + v["t"]) * tan(v["alpha"] + v["alpha_h"]), color="tab:green", alpha=0.12,
+                    label="Φ5 envelope")
+    ax.plot(x, h, color="tab:blue", lw=1.5, label="aircraft (truth)")
+    if est:
+        ax.plot(trace["est_x"], trace["est_h"], ".", color="tab:orange", ms=2, label="seen by the controllers")
+    ax.axvline(x0, color="grey", lw=0.8, ls=":")
+    ax.text(x0, ax.get_ylim()[1], f" x0 = {x0:g} m", va="top", fontsize=8, color="grey")
+    ax.set_xlabel("x, distance before the threshold (m)")
+    ax.set_ylabel("h, height above the threshold (m)")
+    ax.invert_xaxis()
+    ax.set_title(f"Landing path, vertical plane ({label})")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    files.append(out / f"{stem}-vertical.png")
+    fig.savefig(files[-1], dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    ax.axhline(0.0, color="k", ls="--", lw=1, label="centreline")
+    cone = (xs + v["d_r"]) * tan(v["beta"])
+    ax.fill_between(xs, -cone, cone, color="tab:green", alpha=0.12, label="Φ4 envelope")
+    ax.plot(x, y, color="tab:blue", lw=1.5, label="aircraft (truth)")
+    if est:
+        ax.plot(trace["est_x"], trace["est_y"], ".", color="tab:orange", ms=2, label="seen by the controllers")
+    span = max(float(np.nanmax(np.abs(y))) * 1.5, 5.0)
+    ax.set_ylim(-span, span)
+    ax.axvline(x0, color="grey", lw=0.8, ls=":")
+    ax.set_xlabel("x, distance before the threshold (m)")
+    ax.set_ylabel("y, lateral deviation (m, + left)")
+    ax.invert_xaxis()
+    ax.set_title(f"Landing path, horizontal plane ({label})")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    files.append(out / f"{stem}-horizontal.png")
+    fig.savefig(files[-1], dpi=120)
+    plt.close(fig)
+    return files

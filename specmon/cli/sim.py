@@ -1,0 +1,179 @@
+"""``specmon sim``: fly the bundled JSBSim autoland with the monitor attached.
+
+The paper's scenario (KARB 06, 3° glideslope, TCH 20 ft, start at x_far = 2000 m, monitor
+on x < 800 m) with ground truth, noisy truth (``--noise y=6.5``) or the vision estimator
+(``--vision``) in the loop; prints the verdicts, writes the trace (``--out``, read back by
+``specmon check``), the reports and the paper's landing-path figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import InputError
+from ..units import parse_quantity
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "sim", help="fly the bundled JSBSim autoland (paper's scenario) and monitor it",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--runway", default="KARB/06", help="AIRPORT/IDENT (default KARB/06, the paper's)")
+    p.add_argument("--aircraft", default="c310",
+                   help="JSBSim aircraft (default c310, the Baron 58's stand-in)")
+    p.add_argument("--dy", type=float, default=0.0, help="initial lateral deviation at x_far, m (+ left)")
+    p.add_argument("--dh", type=float, default=0.0, help="initial height deviation at x_far, m (+ high)")
+    p.add_argument("--x-far", type=float, default=2000.0, help="start distance before the threshold, m")
+    p.add_argument("--noise", action="append", default=[], metavar="STATE=BOUND",
+                   help="bounded noise on a state the controllers read (x y h u theta phi psi q); "
+                        "BOUND in m, m/s, deg, or a percentage for x and h (x=15%%); repeatable")
+    p.add_argument("--noise-mode", choices=("piecewise", "sampled"), default="piecewise",
+                   help="piecewise-constant levels (Breach-like) or a new draw every control step")
+    p.add_argument("--noise-hold", type=float, default=1.0, metavar="SECONDS",
+                   help="how long each piecewise-constant level holds (default 1 s)")
+    p.add_argument("--seed", type=int, default=0, help="noise and turbulence seed (default 0)")
+    p.add_argument("--wind", default=None, metavar="DIR/SPEED",
+                   help="steady wind from DIR (deg true) at SPEED (kt unless a unit is given: 240/10kt)")
+    p.add_argument("--turbulence", choices=("none", "light", "moderate", "severe"), default="none",
+                   help="JSBSim's MIL-F-8785C turbulence severity")
+    p.add_argument("--vision", action="store_true", help="vision estimator in the loop (sim/vision)")
+    p.add_argument("--spec", default="paper", help="specification file or bundled name (default paper)")
+    p.add_argument("--vso", default=None, help="V_so (default 73 kt, the Baron 58's); e.g. 70kt")
+    p.add_argument("--timeout", type=float, default=150.0, help="simulated seconds before giving up")
+    p.add_argument("--stop-on-violation", action="store_true",
+                   help="stop the run as soon as the online monitor sees Φ violated")
+    p.add_argument("--out", type=Path, default=None, metavar="TRACE.csv", help="write the run's trace")
+    p.add_argument("--figures", type=Path, default=None, metavar="DIR",
+                   help="write the landing-path figures (vertical and horizontal planes)")
+    p.add_argument("--json", type=Path, default=None, metavar="FILE", help="JSON report")
+    p.add_argument("--html", type=Path, default=None, metavar="FILE", help="HTML report")
+    p.add_argument("--junit", type=Path, default=None, metavar="FILE", help="JUnit XML report")
+    return p
+
+
+def parse_wind(text: str | None, turbulence: str = "none"):
+    from sim.airframe import Wind
+
+    if not text:
+        return Wind(turbulence=turbulence)
+    direction, sep, speed = text.partition("/")
+    if not sep:
+        raise InputError(f"expected DIR/SPEED (e.g. 240/10kt), got {text!r}", "--wind")
+    try:
+        d = float(direction)
+        s = parse_quantity(speed, default_unit="kt")
+    except ValueError as exc:
+        raise InputError(str(exc), "--wind") from None
+    if not 0.0 <= d <= 360.0 or s < 0:
+        raise InputError(f"direction must be 0..360 and speed >= 0, got {text!r}", "--wind")
+    return Wind(direction_deg=d, speed_ms=s, turbulence=turbulence)
+
+
+def state_source(args):
+    from sim.noise import NoisySource, parse_noise
+    from sim.seam import TruthSource
+
+    bounds = parse_noise(args.noise)
+    if args.vision:
+        if bounds:
+            raise InputError("cannot be combined with --noise (noise perturbs the truth, not the estimate)", "--vision")
+        try:
+            from sim.vision.source import VisionStateSource
+        except ImportError as exc:
+            raise InputError(f"the vision estimator is not available ({exc}); "
+                             "run without --vision for ground truth in the loop", "--vision") from None
+        return VisionStateSource()
+    if bounds:
+        return NoisySource(bounds, mode=args.noise_mode, hold_s=args.noise_hold)
+    return TruthSource()
+
+
+def _online_hook(spec, values, stop: bool):
+    """The online monitor as a hook, when ``specmon.online`` is there."""
+    try:
+        from ..online import OnlineMonitor
+    except ImportError:
+        if stop:
+            raise InputError("--stop-on-violation needs the online monitor (specmon.online), "
+                             "which is not available", "--stop-on-violation") from None
+        return None
+    from sim.hooks import MonitorHook
+
+    return MonitorHook(OnlineMonitor(spec, values), stop_on_violation=stop)
+
+
+def run(args) -> int:
+    from sim.airframe import TrimError
+    from sim.judge import BARON58_VSO_MS, flight_result, judge
+    from sim.runner import Scenario, run_approach
+
+    from ..spec import load_spec
+
+    spec = load_spec(args.spec)
+    try:
+        vso = parse_quantity(args.vso, default_unit="kt") if args.vso else BARON58_VSO_MS
+    except ValueError as exc:
+        raise InputError(str(exc), "--vso") from None
+    values = spec.values({"V_so": vso})
+    h_f = values.get("h_f", 5.0)
+    scenario = Scenario(runway=args.runway, aircraft=args.aircraft, x_far=args.x_far, dy=args.dy,
+                        dh=args.dh, seed=args.seed, wind=parse_wind(args.wind, args.turbulence),
+                        timeout_s=args.timeout, h_f=h_f)
+    source = state_source(args)
+    hooks = []
+    online = _online_hook(spec, values, args.stop_on_violation)
+    if online is not None:
+        hooks.append(online)
+    try:
+        result = run_approach(scenario, source=source, hooks=hooks, keep_samples=False)
+    except TrimError as exc:
+        raise InputError(str(exc), "--aircraft") from None
+    trace = result.trace
+    verdicts = judge(trace, spec, vso, stop_reason=result.stop_reason)
+    notes = [f"simulated: {scenario.aircraft} (stand-in for the Baron 58), source {source.name}, "
+             f"stop: {result.stop_reason}, {result.sim_s:.1f} s simulated in {result.wall_s:.2f} s"]
+    flight = flight_result(trace, verdicts, values, result.stop_reason, spec.name, notes)
+    _print(flight, verdicts, result, online)
+    if args.out:
+        trace.to_csv(args.out)
+    if args.figures:
+        from sim.figures import landing_path_figures
+
+        for path in landing_path_figures(trace, args.figures, verdicts=verdicts):
+            print(f"figure: {path}")
+    _reports(flight, args)
+    return 1 if any(v.status == "violated" for v in verdicts) else 0
+
+
+def _print(flight, verdicts, result, online) -> None:
+    try:
+        from ..report.terminal import render_flight
+    except ImportError:
+        render_flight = None
+    if render_flight is not None:
+        render_flight(flight)
+    else:
+        for v in verdicts:
+            rob = "—" if v.robustness is None else f"{v.robustness:+.3f}"
+            print(f"{v.id:5s} {v.name:22s} {v.status:9s} robustness {rob}")
+    print(flight.approaches[0].notes[0])
+    if online is not None and online.last is not None:
+        print(f"online monitor: {online.last}")
+
+
+def _reports(flight, args) -> None:
+    """JSON / HTML / JUnit through specmon.report's writers, where they exist."""
+    for option, module, func in (("json", "json_report", "write_json"), ("html", "html", "write_html"),
+                                 ("junit", "junit", "write_junit")):
+        target = getattr(args, option)
+        if target is None:
+            continue
+        try:
+            mod = __import__(f"specmon.report.{module}", fromlist=[func])
+            writer = getattr(mod, func)
+        except (ImportError, AttributeError):
+            print(f"--{option}: the {option} report writer is not available yet", file=sys.stderr)
+            continue
+        writer([flight], target)

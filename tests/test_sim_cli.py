@@ -1,0 +1,62 @@
+"""``specmon sim``: options, one-line errors, trace and figures."""
+
+import argparse
+
+import pytest
+
+pytest.importorskip("jsbsim")
+
+from specmon.cli import sim as simcli  # noqa: E402
+from specmon.errors import InputError  # noqa: E402
+
+
+def parse(*argv):
+    p = argparse.ArgumentParser()
+    sub = p.add_subparsers(dest="command")
+    simcli.add_parser(sub)
+    return p.parse_args(["sim", *argv])
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--aircraft", "baron58"], "--aircraft: unknown aircraft 'baron58'"),
+    (["--runway", "KARB/99"], "--runway: airport KARB has no runway '99'"),
+    (["--runway", "ZZZZ/01"], "--runway: airport 'ZZZZ' is not in the runway database"),
+    (["--noise", "altitude=3"], "--noise: unknown state 'altitude'"),
+    (["--wind", "240"], "--wind: expected DIR/SPEED"),
+    (["--wind", "240/fast"], "--wind: cannot read"),
+    (["--noise", "y=1", "--vision"], "--vision: cannot be combined with --noise"),
+])
+def test_bad_options_are_one_line_errors(argv, message):
+    with pytest.raises(InputError) as exc:
+        simcli.run(parse(*argv, "--timeout", "1"))
+    text = str(exc.value)
+    assert text.startswith(message) and "\n" not in text
+
+
+def test_vision_without_the_estimator_is_a_clear_error():
+    try:
+        import sim.vision.source  # noqa: F401
+    except ImportError:
+        with pytest.raises(InputError, match="--vision: the vision estimator is not available"):
+            simcli.run(parse("--vision", "--timeout", "1"))
+    else:
+        pytest.skip("the vision estimator exists: its own tests cover --vision")
+
+
+def test_wind_parsing():
+    w = simcli.parse_wind("240/10kt", "light")
+    assert w.direction_deg == 240.0 and w.speed_ms == pytest.approx(5.144, abs=1e-3)
+    assert w.turbulence == "light"
+    assert simcli.parse_wind("90/5m/s").speed_ms == 5.0
+
+
+def test_short_run_writes_trace_and_figures(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    rc = simcli.run(parse("--x-far", "850", "--timeout", "3", "--out", str(out),
+                          "--figures", str(tmp_path / "fig"), "--noise", "y=2"))
+    text = capsys.readouterr().out
+    assert rc in (0, 1)
+    assert out.read_text().startswith("# specmon-trace/1 ")
+    assert (tmp_path / "fig" / "landing-vertical.png").stat().st_size > 10_000
+    assert (tmp_path / "fig" / "landing-horizontal.png").stat().st_size > 10_000
+    assert "stop: timeout" in text
