@@ -1,0 +1,327 @@
+"""SBS-1 BaseStation text feed ("port 30003"), as dump1090, readsb and most receivers serve.
+
+One CSV line per message, 22 fields::
+
+    MSG,3,1,1,4CA2D6,1,2008/11/28,14:53:50.594,2008/11/28,14:53:50.594,,37000,,,51.45735,-1.02826,,,0,0,0,0
+    type,transmission,session,aircraft,hex_ident,flight,date_gen,time_gen,date_log,time_log,
+    callsign,altitude(ft, 1013.25 hPa),ground_speed(kt),track(deg),lat,lon,vertical_rate(ft/min),
+    squawk,alert,emergency,spi,is_on_ground
+
+Transmission types (BaseStation's own numbering, not DF/TC): 1 ES identification (callsign),
+2 ES surface position, 3 ES airborne position, 4 ES airborne velocity, 5 surveillance
+altitude, 6 surveillance identity (squawk), 7 air-to-air, 8 all-call reply.  Flags are
+``-1``/``1`` for true and ``0`` for false (receivers differ); an empty field means "not in
+this message".  Field list: the BaseStation socket-data note (woodair.net, "Barebones42")
+and node-sbs1's documentation.
+
+Like pyModeS: pure functions from a line to values (:func:`parse_line`), the inverse
+(:func:`format_msg`) for replaying recorded flights as a feed, and at the edge a reader
+of a TCP feed (:class:`SbsFeed`).
+"""
+
+from __future__ import annotations
+
+import calendar
+import socket
+import time
+from dataclasses import dataclass
+from typing import Iterator
+from urllib.parse import urlparse
+
+from specmon.errors import InputError
+
+NFIELDS = 22
+MESSAGE_TYPES = ("MSG", "SEL", "ID", "AIR", "STA", "CLK")
+DEFAULT_PORT = 30003
+MAX_LINE = 4096  # bytes; real lines are under 200
+
+
+class SbsError(ValueError):
+    """A line that is not a well-formed SBS-1 message (counted and skipped by readers)."""
+
+
+@dataclass(frozen=True, slots=True)
+class SbsMessage:
+    """One MSG line; ``None`` where the line leaves a field empty.  Units as on the wire."""
+
+    transmission: int
+    icao24: str  # lower-case hex, as OpenSky and traffic write it
+    time: float | None  # POSIX s of the generated date/time (read as UTC)
+    callsign: str | None = None
+    altitude_ft: float | None = None  # barometric, 1013.25 hPa
+    groundspeed_kt: float | None = None
+    track_deg: float | None = None
+    lat: float | None = None
+    lon: float | None = None
+    vertical_rate_fpm: float | None = None
+    squawk: str | None = None
+    alert: bool | None = None
+    emergency: bool | None = None
+    spi: bool | None = None
+    onground: bool | None = None
+
+    @property
+    def has_position(self) -> bool:
+        return self.lat is not None and self.lon is not None
+
+    @property
+    def has_velocity(self) -> bool:
+        return self.groundspeed_kt is not None and self.track_deg is not None
+
+
+def parse_flag(text: str) -> bool | None:
+    if text == "":
+        return None
+    if text in ("-1", "1"):
+        return True
+    if text == "0":
+        return False
+    raise SbsError(f"flag {text!r} is not -1, 1 or 0")
+
+
+def parse_time(date: str, clock: str) -> float | None:
+    """``'2008/11/28', '14:53:50.594'`` -> POSIX seconds (UTC); None if either is empty."""
+    if not date or not clock:
+        return None
+    try:
+        y, mo, d = (int(p) for p in date.split("/"))
+        hh, mm, ss = clock.split(":")
+        sec = float(ss)
+        whole = calendar.timegm((y, mo, d, int(hh), int(mm), 0, 0, 0, 0))
+    except (ValueError, OverflowError):
+        raise SbsError(f"bad date/time {date!r} {clock!r}") from None
+    if not (1 <= mo <= 12 and 1 <= d <= 31 and 0 <= int(hh) < 24 and 0 <= int(mm) < 60 and 0 <= sec < 61):
+        raise SbsError(f"date/time out of range {date!r} {clock!r}")
+    return whole + sec
+
+
+def _num(text: str, name: str) -> float | None:
+    if text == "":
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise SbsError(f"{name} {text!r} is not a number") from None
+    if v != v or v in (float("inf"), float("-inf")):
+        raise SbsError(f"{name} {text!r} is not finite")
+    return v
+
+
+def parse_line(line: str) -> SbsMessage | None:
+    """A MSG line -> :class:`SbsMessage`; other known types (SEL, ID, AIR, STA, CLK) -> None.
+
+    Raises :class:`SbsError` for anything malformed: wrong type, field count, hex ident,
+    numbers, flags, coordinates out of range.
+    """
+    line = line.strip()
+    if not line:
+        raise SbsError("empty line")
+    fields = line.split(",")
+    kind = fields[0]
+    if kind != "MSG":
+        if kind in MESSAGE_TYPES:
+            return None
+        raise SbsError(f"unknown message type {kind[:10]!r}")
+    # dump1090 always writes 22 fields; some feeders drop trailing empty ones
+    if len(fields) < 11 or len(fields) > NFIELDS:
+        raise SbsError(f"{len(fields)} fields, expected {NFIELDS}")
+    fields += [""] * (NFIELDS - len(fields))
+    try:
+        tx = int(fields[1])
+    except ValueError:
+        raise SbsError(f"transmission type {fields[1]!r} is not a number") from None
+    if not 1 <= tx <= 8:
+        raise SbsError(f"transmission type {tx} is not 1..8")
+    hex_ident = fields[4].strip().lower()
+    # TIS-B/MLAT feeds mark non-ICAO addresses with a leading '~'
+    bare = hex_ident.lstrip("~")
+    if len(bare) != 6 or any(c not in "0123456789abcdef" for c in bare):
+        raise SbsError(f"hex ident {fields[4]!r} is not a 24-bit hex address")
+    lat, lon = _num(fields[14], "latitude"), _num(fields[15], "longitude")
+    if lat is not None and not -90 <= lat <= 90:
+        raise SbsError(f"latitude {lat} out of range")
+    if lon is not None and not -180 <= lon <= 180:
+        raise SbsError(f"longitude {lon} out of range")
+    if (lat is None) != (lon is None):
+        raise SbsError("latitude without longitude")
+    track = _num(fields[13], "track")
+    if track is not None and not -360 <= track <= 360:
+        raise SbsError(f"track {track} out of range")
+    callsign = fields[10].strip() or None
+    squawk = fields[17].strip() or None
+    return SbsMessage(
+        transmission=tx, icao24=hex_ident, time=parse_time(fields[6], fields[7]),
+        callsign=callsign, altitude_ft=_num(fields[11], "altitude"),
+        groundspeed_kt=_num(fields[12], "ground speed"), track_deg=None if track is None else track % 360.0,
+        lat=lat, lon=lon, vertical_rate_fpm=_num(fields[16], "vertical rate"), squawk=squawk,
+        alert=parse_flag(fields[18]), emergency=parse_flag(fields[19]), spi=parse_flag(fields[20]),
+        onground=parse_flag(fields[21]),
+    )
+
+
+def _fmt(v) -> str:
+    """Shortest text that reads back the same float; integers without a decimal point."""
+    if v is None or v != v:  # None or NaN
+        return ""
+    v = float(v)
+    return str(int(v)) if v.is_integer() and abs(v) < 1e15 else repr(v)
+
+
+def _flag(v: bool | None) -> str:
+    return "" if v is None else ("-1" if v else "0")
+
+
+def format_msg(msg: SbsMessage, logged: float | None = None) -> str:
+    """The SBS-1 line of ``msg`` (no newline), as dump1090 writes it: the inverse of parse_line.
+
+    Floats are written with enough digits to read back the same value.
+    """
+    def stamp(t: float | None) -> tuple[str, str]:
+        if t is None:
+            return "", ""
+        whole = int(t // 1)
+        ms = int(round((t - whole) * 1000))
+        if ms == 1000:
+            whole, ms = whole + 1, 0
+        tm = time.gmtime(whole)
+        return (f"{tm.tm_year:04d}/{tm.tm_mon:02d}/{tm.tm_mday:02d}",
+                f"{tm.tm_hour:02d}:{tm.tm_min:02d}:{tm.tm_sec:02d}.{ms:03d}")
+
+    gd, gt = stamp(msg.time)
+    ld, lt = stamp(logged if logged is not None else msg.time)
+    fields = [
+        "MSG", str(msg.transmission), "1", "1", msg.icao24.upper(), "1", gd, gt, ld, lt,
+        msg.callsign or "", _fmt(msg.altitude_ft), _fmt(msg.groundspeed_kt),
+        _fmt(msg.track_deg), _fmt(msg.lat), _fmt(msg.lon),
+        _fmt(msg.vertical_rate_fpm), msg.squawk or "", _flag(msg.alert), _flag(msg.emergency),
+        _flag(msg.spi), _flag(msg.onground),
+    ]
+    return ",".join(fields)
+
+
+def state_vector_messages(t: float, icao24: str, *, callsign: str | None = None, lat=None, lon=None,
+                          altitude_ft=None, groundspeed_kt=None, track_deg=None, vertical_rate_fpm=None,
+                          onground: bool | None = None, squawk: str | None = None,
+                          identify: bool = False) -> list[SbsMessage]:
+    """The messages a receiver would emit for one state vector (an OpenSky row).
+
+    Velocity (MSG,4) comes before position (MSG,3 airborne, MSG,2 on the ground), so a
+    reader that forms a sample on each position gets that row's velocity with it.
+    """
+    out: list[SbsMessage] = []
+    if identify and callsign:
+        out.append(SbsMessage(1, icao24, t, callsign=callsign))
+    if groundspeed_kt is not None and track_deg is not None and not onground:
+        out.append(SbsMessage(4, icao24, t, groundspeed_kt=groundspeed_kt, track_deg=track_deg,
+                              vertical_rate_fpm=vertical_rate_fpm))
+    if lat is not None and lon is not None:
+        if onground:
+            out.append(SbsMessage(2, icao24, t, altitude_ft=altitude_ft, groundspeed_kt=groundspeed_kt,
+                                  track_deg=track_deg, lat=lat, lon=lon, onground=True))
+        else:
+            out.append(SbsMessage(3, icao24, t, altitude_ft=altitude_ft, lat=lat, lon=lon,
+                                  alert=False, emergency=False, spi=False, onground=False))
+    if identify and squawk:
+        out.append(SbsMessage(6, icao24, t, altitude_ft=altitude_ft, squawk=squawk, alert=False,
+                              emergency=False, spi=False, onground=bool(onground)))
+    return out
+
+
+# --- the feed (I/O at the edge) ------------------------------------------------------------
+
+def parse_address(url: str) -> tuple[str, int]:
+    """``sbs://host:port`` (or ``sbs:host:port``) -> (host, port); port defaults to 30003."""
+    text = url if "//" in url else url.replace("sbs:", "sbs://", 1)
+    parsed = urlparse(text)
+    if parsed.scheme != "sbs" or not parsed.hostname:
+        raise InputError("expected sbs://HOST[:PORT], e.g. sbs://127.0.0.1:30003", url)
+    try:
+        port = parsed.port or DEFAULT_PORT
+    except ValueError:
+        raise InputError("port is not a number", url) from None
+    return parsed.hostname, port
+
+
+@dataclass
+class FeedStats:
+    lines: int = 0
+    messages: int = 0  # MSG lines parsed
+    other: int = 0  # SEL/ID/AIR/STA/CLK
+    malformed: int = 0
+    reconnects: int = 0
+    last_error: str = ""
+
+
+class SbsFeed:
+    """Lines of an SBS-1 TCP feed, reconnecting when the receiver drops the connection.
+
+    ``lines(timeout)`` yields ``(receive_time, line)`` and ``None`` every ``timeout``
+    seconds of silence, so that the caller can run its staleness checks.
+    """
+
+    def __init__(self, url: str, reconnect_delay: float = 1.0, connect_timeout: float = 5.0):
+        self.url = url
+        self.host, self.port = parse_address(url)
+        self.reconnect_delay = reconnect_delay
+        self.connect_timeout = connect_timeout
+        self.stats = FeedStats()
+        self._sock: socket.socket | None = None
+        self._buf = b""
+        self._closed = False
+
+    def _connect(self) -> None:
+        sock = socket.create_connection((self.host, self.port), timeout=self.connect_timeout)
+        self._sock = sock
+        self._buf = b""
+
+    def close(self) -> None:
+        self._closed = True
+        if self._sock is not None:
+            try:
+                self._sock.close()
+            finally:
+                self._sock = None
+
+    def lines(self, timeout: float = 0.5) -> Iterator[tuple[float, str] | None]:
+        first = True
+        while not self._closed:
+            if self._sock is None:
+                try:
+                    self._connect()
+                    if not first:
+                        self.stats.reconnects += 1
+                    first = False
+                except OSError as exc:
+                    if first:
+                        raise InputError(f"cannot connect: {exc.strerror or exc}", self.url) from None
+                    self.stats.last_error = str(exc)
+                    yield None
+                    time.sleep(self.reconnect_delay)
+                    continue
+            assert self._sock is not None
+            self._sock.settimeout(timeout)
+            try:
+                chunk = self._sock.recv(65536)
+            except socket.timeout:
+                yield None
+                continue
+            except OSError as exc:
+                self.stats.last_error = str(exc)
+                chunk = b""
+            if not chunk:  # the receiver closed the connection: try again
+                if self._sock is not None:
+                    self._sock.close()
+                self._sock = None
+                yield None
+                if not self._closed:
+                    time.sleep(self.reconnect_delay)
+                continue
+            now = time.time()
+            self._buf += chunk
+            *complete, self._buf = self._buf.split(b"\n")
+            if len(self._buf) > MAX_LINE:  # a stream with no line ends is not SBS: drop it
+                self.stats.malformed += 1
+                self._buf = b""
+            for raw in complete:
+                self.stats.lines += 1
+                yield now, raw.decode("ascii", errors="replace").rstrip("\r")
