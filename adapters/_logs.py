@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
+import sys
 from dataclasses import dataclass
 from typing import Iterator
 
@@ -25,11 +27,30 @@ VELOCITY_NOTE_GROUND = ("no attitude in the log: u, v, w will be the runway-fram
 
 
 @contextlib.contextmanager
-def quiet() -> Iterator[io.StringIO]:
-    """pymavlink's readers print progress and 'bad header' lines; keep them off the terminal."""
+def quiet() -> Iterator[None]:
+    """pymavlink's readers print 'bad header' lines, some from its C indexer straight to file
+    descriptors 1 and 2: silence both levels while a reader runs (restored afterwards)."""
     sink = io.StringIO()
-    with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
-        yield sink
+    saved = []
+    try:
+        for fd in (1, 2):
+            try:
+                saved.append((fd, os.dup(fd)))
+            except OSError:
+                continue
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            for fd, _ in saved:
+                sys.stdout.flush() if fd == 1 else sys.stderr.flush()
+                os.dup2(devnull, fd)
+        finally:
+            os.close(devnull)
+        with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+            yield
+    finally:
+        for fd, copy in saved:
+            os.dup2(copy, fd)
+            os.close(copy)
 
 
 def euler_from_quaternion(q0, q1, q2, q3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
