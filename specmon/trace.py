@@ -143,7 +143,8 @@ class Trace:
             "runway": self.runway.to_dict() if self.runway else None,
             "datum": self.datum.to_dict() if self.datum else None,
             "velocity_basis": self.velocity_basis, "airspeed_basis": self.airspeed_basis,
-            "meta": self.meta,
+            "quality": [f.to_dict() for f in self.quality], "meta": self.meta,
+            "dtypes": {str(c): str(t) for c, t in self.data.dtypes.items()},
         }
         path = Path(path)
         with path.open("w", newline="") as fh:
