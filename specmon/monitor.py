@@ -4,11 +4,15 @@ Semantics (DESIGN.md, "Specification semantics"):
 
 * Φi's margin at a sample is the smallest signed margin of its bounds (positive inside);
   the normalised margin divides each bound's margin by the bound's width.
-* Φi is judged as Φi U (h ≤ h_f) and Φ as (Φ1 ∧ … ∧ Φ5) U (h ≤ h_f), with rtamt's
-  discrete-time until: ρ = max_k min(ψ_k, min_{j<k} φ_j).  This is vectorised here (prefix
-  minimum, then a maximum) because it is the hot path of fleet runs and falsification:
+* Φ is judged as (Φ1 ∧ … ∧ Φ5) U (h ≤ h_f) with rtamt's discrete-time until:
+  ρ = max_k min(ψ_k, min_{j<k} φ_j).  This is vectorised here (prefix minimum, then a
+  maximum) because it is the hot path of fleet runs and falsification:
   ``bench/bench_offline.py`` measures it against rtamt and stlrom, and the tests hold it
   equal to rtamt on random traces.
+* Each Φi is judged over the window, as the invariant "always Φi" on the samples before
+  h ≤ h_f is first met (rtamt: ``always(Φi)`` on those samples): its robustness is its
+  worst margin there.  (Φi U (h ≤ h_f) would cap every Φi's robustness at the last
+  sample's h_f − h, a few centimetres, which tells a reader nothing about Φi.)
 * Undecidable samples (missing signal values, a gap in the data, the end of a track that
   stops before h ≤ h_f) are unknown values: the robustness is then an interval
   [lower, upper] computed with the unknowns at −∞ and +∞; satisfied only if lower > 0,
@@ -97,6 +101,19 @@ def until_interval(phi: np.ndarray, psi: np.ndarray) -> tuple[float, float, floa
     upper = until_robustness(np.where(phi_nan, np.inf, phi), np.where(psi_nan, np.inf, psi))
     known = ~(phi_nan | psi_nan)
     value = until_robustness(phi[known], psi[known]) if known.any() else np.nan
+    return value, lower, upper
+
+
+def invariant_interval(margin: np.ndarray, incomplete: bool) -> tuple[float, float, float]:
+    """(known-sample value, lower, upper) of "always" over ``margin``; NaN or ``incomplete``
+    (a gap, or data that stop early) leave room for an unseen violation."""
+    if len(margin) == 0:
+        return np.nan, -np.inf, np.inf
+    nan = np.isnan(margin)
+    known = margin[~nan]
+    value = float(known.min()) if len(known) else np.nan
+    lower = -np.inf if (incomplete or nan.any()) else value
+    upper = float(np.where(nan, np.inf, margin).min())
     return value, lower, upper
 
 
@@ -197,7 +214,7 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
         margin, norm, env = spec_margins(sp, cols, values)
         per_spec[sp.id], norms[sp.id] = margin, norm
         verdicts.append(_judge(sp.id, sp.name, sp.formula, margin, norm, psi, extend, window, t, x, h,
-                               signal=env[0], envelope=(env[1], env[2])))
+                               signal=env[0], envelope=(env[1], env[2]), invariant=True))
 
     if spec.formula is not None:
         f = spec.formula
@@ -217,18 +234,17 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
     return verdicts
 
 
-def _judge(sid, name, formula, margin, norm, psi, extend, window, t, x, h, signal="", envelope=None) -> Verdict:
+def _judge(sid, name, formula, margin, norm, psi, extend, window, t, x, h, signal="", envelope=None,
+           invariant=False) -> Verdict:
     n = len(margin)
-    if psi is None:  # no until: an invariant over the window, "φ U (end of window)"
-        psi_eff = np.full(n, -np.inf)
-        value, lower, upper = until_interval(np.append(extend(margin), np.inf),
-                                             np.append(extend(psi_eff), np.inf))
-    else:
-        psi_eff = psi
-        value, lower, upper = until_interval(extend(margin), extend(psi_eff))
-    # the judged samples: those before the until is first met
+    psi_eff = np.full(n, -np.inf) if psi is None else psi
     done = np.flatnonzero(psi_eff >= 0)
     end = int(done[0]) if len(done) else n
+    if invariant or psi is None:
+        value, lower, upper = invariant_interval(margin[:end], bool(window.unknown_after[:end].any())
+                                                 or (window.open_end and end == n))
+    else:
+        value, lower, upper = until_interval(extend(margin), extend(psi_eff))
     judged = margin[:end]
     status = _status(lower, upper)
     reasons = []

@@ -1,0 +1,224 @@
+"""``specmon check``: offline verdicts on flight files."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from pathlib import Path
+
+from .. import __version__
+from ..errors import InputError
+from ..result import FlightResult
+from .common import add_judging_options, options_from_args
+
+HELP = "judge the final approaches in flight files (ADS-B CSV/JSON, MAVLink, DataFlash, ULog, trace files)"
+
+DESCRIPTION = """\
+Judge every final approach in one or more flight files against the specifications.
+
+The file format is detected from the content (--format overrides). The runway is found
+from the track: the runway whose extended centreline the aircraft followed, descending
+towards its threshold; --runway overrides. Each approach in a file (go-arounds,
+touch-and-goes, several landings) is judged on its own, over the window from the gate
+(established below 1000 ft, or --from-x) to h ≤ h_f.
+
+Pressure altitudes (ADS-B) are corrected to the field: with --qnh, else from the flight's
+on-ground or touchdown samples, else (several files) from other flights nearby at the same
+time; when the datum cannot be fixed, Φ5 and Φ are reported unknown with the reason.
+A check that the data cannot decide (missing V_so, gaps, a track that stops early) is
+unknown, never satisfied.
+
+With several files or a directory, one summary row per flight (in parallel on the
+available cores); a bad file is a row with its error.
+"""
+
+EPILOG = """\
+examples:
+  specmon check flights/AFR26TR_20211007.csv --aircraft A320
+  specmon check flight.csv --runway LFPG/26R --qnh 1021 --wind 250/12
+  specmon check log.tlog --runway-file strip.toml --spec my_uav_spec.toml
+  specmon check ../data/ --json fleet.json --html fleet.html --junit fleet.xml --quiet
+
+exit status: 0 nothing violated (unknowns listed), 1 a specification violated in any flight,
+2 bad input or usage (for several files: only if no file could be judged), 3 internal error
+"""
+
+FLIGHT_SUFFIXES = {".csv", ".json", ".gz", ".parquet", ".pq", ".tlog", ".bin", ".log", ".ulg"}
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser("check", help=HELP, description=DESCRIPTION, epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("paths", nargs="+", metavar="FILE|DIR", help="flight files, or directories of them")
+    src = p.add_argument_group("input")
+    src.add_argument("--format", metavar="NAME", help="file format (default: detected); see --list-formats")
+    src.add_argument("--list-formats", action="store_true", help="list the formats and exit")
+    src.add_argument("--columns", metavar="MAP",
+                     help="column mapping for a generic CSV: time=ts,lat=latitude,lon=longitude,alt=alt_ft:ft,"
+                          "groundspeed=gs:kt,track=trk,vertical_rate=vs:fpm (or a TOML file)")
+    src.add_argument("--sysid", type=int, help="MAVLink system id to judge (logs with several vehicles)")
+    add_judging_options(p)
+    out = p.add_argument_group("reports")
+    out.add_argument("--json", metavar="FILE", help="write the JSON report (schema specmon-report/1)")
+    out.add_argument("--html", metavar="FILE", help="write a self-contained HTML report with plots")
+    out.add_argument("--junit", metavar="FILE", help="write JUnit XML (one test case per approach and spec)")
+    out.add_argument("--quiet", "-q", action="store_true", help="print nothing; use the exit status")
+    out.add_argument("--jobs", "-j", type=int, default=0, help="parallel processes for several files "
+                     "(default: the available cores)")
+    return p
+
+
+def expand(paths: list[str]) -> list[str]:
+    files: list[str] = []
+    for p in paths:
+        path = Path(p)
+        if path.is_dir():
+            found = sorted(str(f) for f in path.rglob("*") if f.is_file() and f.suffix.lower() in FLIGHT_SUFFIXES
+                           and not f.name.startswith("."))
+            if not found:
+                raise InputError("directory holds no flight files (" + ", ".join(sorted(FLIGHT_SUFFIXES)) + ")", p)
+            files.extend(found)
+        else:
+            files.append(p)
+    return files
+
+
+def _mapping(args):
+    if not args.columns:
+        return None
+    from adapters.generic import parse_mapping
+
+    return parse_mapping(args.columns)
+
+
+def judge_file(path: str, opts, fmt: str | None, mapping, sysid: int | None = None) -> list[FlightResult]:
+    """All aircraft in one file; an InputError becomes a result row with its message."""
+    from adapters import read_tracks
+    from ..check import check_trace
+
+    try:
+        traces = read_tracks(path, format=fmt, mapping=mapping)
+        if sysid is not None:
+            chosen = [t for t in traces if t.aircraft.get("sysid") == sysid]
+            if not chosen:
+                present = sorted({str(t.aircraft.get("sysid")) for t in traces})
+                raise InputError(f"no MAVLink system {sysid} in the log; present: {', '.join(present)}", path)
+            traces = chosen
+        return [check_trace(t, opts) for t in traces]
+    except InputError as exc:
+        return [FlightResult(path, Path(path).stem, error=exc.one_line(), tool_version=__version__)]
+
+
+def _judge_many(files, opts, fmt, mapping, sysid, jobs, progress) -> list[FlightResult]:
+    results: list[list[FlightResult] | None] = [None] * len(files)
+    workers = jobs or min(len(files), os.cpu_count() or 1)
+    if workers <= 1 or len(files) < 4:
+        for i, f in enumerate(files):
+            results[i] = judge_file(f, opts, fmt, mapping, sysid)
+            progress(1)
+    else:
+        chunk = max(1, len(files) // (workers * 8))
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for i, res in enumerate(pool.map(judge_file, files, [opts] * len(files), [fmt] * len(files),
+                                             [mapping] * len(files), [sysid] * len(files), chunksize=chunk)):
+                results[i] = res
+                progress(1)
+    return [r for group in results for r in group]
+
+
+def _lend_datums(results: list[FlightResult], files: list[str], opts, fmt, mapping, sysid) -> list[FlightResult]:
+    """Re-judge flights whose datum could not be fixed, with their neighbours' datum."""
+    from ..check import check_trace
+    from ..fleet import datum_hint, needs_datum
+    from adapters import read_tracks
+
+    resolved = [r for r in results if r.judged and not needs_datum(r)]
+    out = []
+    for r in results:
+        hint = datum_hint(r, resolved) if r.judged and needs_datum(r) else None
+        if hint is None:
+            out.append(r)
+            continue
+        traces = [t for t in read_tracks(r.source, format=fmt, mapping=mapping) if t.label == r.label]
+        out.append(check_trace(traces[0], replace(opts, datum_hint=hint)) if traces else r)
+    return out
+
+
+def run(args) -> int:
+    if args.list_formats:
+        from adapters import FORMATS
+
+        for name, desc in FORMATS.items():
+            print(f"{name:10s} {desc}")
+        return 0
+    opts = options_from_args(args)
+    files = expand(args.paths)
+    mapping = _mapping(args)
+    many = len(files) > 1
+    bar = _progress(len(files), enabled=many and not args.quiet and sys.stderr.isatty())
+    with bar as advance:
+        results = _judge_many(files, opts, args.format, mapping, args.sysid, args.jobs, advance)
+    if many:
+        results = _lend_datums(results, files, opts, args.format, mapping, args.sysid)
+    if not many and results[0].error:
+        raise InputError(results[0].error.split(": ", 1)[-1] if results[0].error.startswith(files[0])
+                         else results[0].error, files[0] if not results[0].error.startswith(files[0]) else None)
+    _write_reports(results, args, opts.spec)
+    if not args.quiet:
+        from rich.console import Console
+
+        from ..report.terminal import render_fleet, render_flight
+
+        console = Console()
+        if many:
+            render_fleet(results, console)
+        else:
+            for r in results:
+                render_flight(r, console)
+    if not any(r.judged for r in results):
+        if many and not args.quiet:
+            print("specmon: no file could be judged", file=sys.stderr)
+        return 2
+    return 1 if any(r.violated for r in results) else 0
+
+
+def _write_reports(results, args, spec) -> None:
+    if args.json:
+        from ..report.json_report import write_json
+
+        write_json(results, args.json, spec)
+    if args.html:
+        from ..report.html import write_html
+
+        write_html(results, args.html, spec)
+    if args.junit:
+        from ..report.junit import write_junit
+
+        write_junit(results, args.junit)
+
+
+class _progress:
+    """A rich progress bar with time left, on stderr, only for interactive fleet runs."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.enabled = total, enabled
+
+    def __enter__(self):
+        if not self.enabled:
+            return lambda n: None
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+        from rich.console import Console
+
+        self._p = Progress("checking", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                           console=Console(stderr=True), transient=True)
+        self._p.__enter__()
+        task = self._p.add_task("check", total=self.total)
+        return lambda n: self._p.advance(task, n)
+
+    def __exit__(self, *exc):
+        if self.enabled:
+            self._p.__exit__(*exc)
+        return False
