@@ -45,7 +45,9 @@ class Scenario:
     gamma_deg: float = 3.0
     speed_ms: float = 50.0  # the approach speed: u_des, and the trim speed
     x0: float = 800.0  # m, the monitored window (and disturbances) is x < x0
-    h_f: float = 5.0  # m, the run ends at h <= h_f
+    # m, the run ends at h <= h_f: the specification file's 15 ft (Table 5 writes "5 m / 15 ft";
+    # stopping at 5 m would end the trace before the spec's until is decided at 4.57 m)
+    h_f: float = 15 * FT
     timeout_s: float = 150.0
     control_hz: float = 20.0  # control steps per second (JSBSim runs at 120 Hz)
     jsbsim_hz: float = 120.0
@@ -223,6 +225,7 @@ def build_trace(rows: list[list[float]], scenario: Scenario, runway: Runway, sou
         "state_source": {"name": getattr(source, "name", type(source).__name__)}
         | (describe() if callable(describe) else {}),
         "stop_reason": reason,
+        "outcome": "landed" if reason in ("h<=h_f", "touchdown") else "truncated",
         "trim": asdict(trim),
         "h_f": scenario.h_f,
         "notes": ("psi is the true heading; true_psi and est_psi are relative to the runway "

@@ -80,8 +80,28 @@ def test_noise_reaches_the_controllers_only_inside_the_window():
 def test_nominal_approach_satisfies_all_five():
     r = run_approach(Scenario(h_f=15 * FT))
     assert r.stop_reason == "h<=h_f"
-    verdicts = judge(r.trace, stop_reason=r.stop_reason)
+    verdicts = judge(r.trace)
     assert [v.id for v in verdicts] == ["phi", "phi1", "phi2", "phi3", "phi4", "phi5"]
     assert all(v.status == "satisfied" for v in verdicts), [(v.id, v.status) for v in verdicts]
-    assert min(worst_margins(verdicts).values()) > 0.3
+    assert min(worst_margins(verdicts, r.trace["h"], 15 * FT).values()) > 0.3
     assert r.sim_s == pytest.approx(40.5, abs=1.5)
+
+
+def test_specmon_check_reads_the_trace_back_with_the_same_verdicts(tmp_path):
+    from adapters.native import read
+
+    r = run_approach(Scenario(x_far=850.0))  # the whole approach from 850 m: ~20 s simulated
+    assert r.stop_reason == "h<=h_f"
+    direct = judge(r.trace)
+    path = tmp_path / "run.csv"
+    r.trace.to_csv(path)
+    back = judge(read(str(path)))
+    assert [(v.id, v.status, v.robustness) for v in direct] == [(v.id, v.status, v.robustness) for v in back]
+    assert direct[0].status == "satisfied"
+
+
+def test_a_run_stopped_early_is_unknown_not_satisfied():
+    r = run_approach(Scenario(x_far=850.0, timeout_s=6.0))
+    assert r.stop_reason == "timeout"
+    verdicts = judge(r.trace)
+    assert verdicts[0].status == "unknown"

@@ -40,7 +40,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="JSBSim's MIL-F-8785C turbulence severity")
     p.add_argument("--vision", action="store_true", help="vision estimator in the loop (sim/vision)")
     p.add_argument("--spec", default="paper", help="specification file or bundled name (default paper)")
-    p.add_argument("--vso", default=None, help="V_so (default 73 kt, the Baron 58's); e.g. 70kt")
+    p.add_argument("--vso", default=None, help="V_so (default: the aircraft profile's; c310: the Baron 58's 74.8 kt)")
     p.add_argument("--timeout", type=float, default=150.0, help="simulated seconds before giving up")
     p.add_argument("--stop-on-violation", action="store_true",
                    help="stop the run as soon as the online monitor sees Φ violated")
@@ -106,14 +106,14 @@ def _online_hook(spec, values, stop: bool):
 
 def run(args) -> int:
     from sim.airframe import TrimError
-    from sim.judge import BARON58_VSO_MS, flight_result, judge
+    from sim.judge import check, vso_of
     from sim.runner import Scenario, run_approach
 
     from ..spec import load_spec
 
     spec = load_spec(args.spec)
     try:
-        vso = parse_quantity(args.vso, default_unit="kt") if args.vso else BARON58_VSO_MS
+        vso = parse_quantity(args.vso, default_unit="kt") if args.vso else vso_of(args.aircraft)
     except ValueError as exc:
         raise InputError(str(exc), "--vso") from None
     values = spec.values({"V_so": vso})
@@ -131,10 +131,13 @@ def run(args) -> int:
     except TrimError as exc:
         raise InputError(str(exc), "--aircraft") from None
     trace = result.trace
-    verdicts = judge(trace, spec, vso, stop_reason=result.stop_reason)
-    notes = [f"simulated: {scenario.aircraft} (stand-in for the Baron 58), source {source.name}, "
-             f"stop: {result.stop_reason}, {result.sim_s:.1f} s simulated in {result.wall_s:.2f} s"]
-    flight = flight_result(trace, verdicts, values, result.stop_reason, spec.name, notes)
+    flight = check(trace, spec, vso)
+    if flight.error:
+        raise InputError(flight.error, trace.source)
+    verdicts = flight.approaches[0].verdicts
+    flight.approaches[0].notes.insert(0, (
+        f"simulated: {scenario.aircraft} (stand-in for the Baron 58), source {source.name}, "
+        f"stop: {result.stop_reason}, {result.sim_s:.1f} s simulated in {result.wall_s:.2f} s"))
     _print(flight, verdicts, result, online)
     if args.out:
         trace.to_csv(args.out)
