@@ -1,0 +1,533 @@
+"""The live session: samples of many aircraft in, verdicts as the approaches unfold out.
+
+A source (a MAVLink link, an SBS-1 feed) calls :meth:`LiveSession.add` with one geodetic
+sample of one aircraft (the columns of :mod:`specmon.signals`) and :meth:`LiveSession.tick`
+with the time now; the session answers with :class:`Event` objects (an aircraft established
+on a runway, a verdict that changed, a link gone stale, an approach completed) and never
+prints.  Per aircraft it keeps:
+
+* the samples received (a bounded history before the approach, then the whole approach),
+  which become the :class:`~specmon.trace.Trace` the offline checker judges at the end;
+* one online monitor, started when the aircraft establishes: the same gate as the offline
+  window (aligned with a runway's extended centreline, :mod:`specmon.approach`'s cone, and
+  below the gate height), fed the same cleaned samples in the runway frame, with a gap
+  marked where the offline window would mark one; so its final answer is the offline one.
+
+Staleness: a link silent for ``stale_after_s`` shows as stale; silent for longer than the
+maximum gap, the monitor is told (``mark_gap``), so a verdict is never kept as satisfied
+over data that did not arrive; silent for ``vanish_after_s``, the aircraft is closed and its
+approach reported, so memory stays bounded however many aircraft pass.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable
+
+import numpy as np
+import pandas as pd
+
+from . import approach, frame
+from . import signals as S
+from .monitor import SATISFIED, UNKNOWN, VIOLATED, Verdict
+from .runways import Runway, haversine_m
+from .spec import Spec
+from .trace import Trace
+from .units import FT
+
+GEODETIC = (S.TIME, S.LAT, S.LON, S.ALT, S.GROUNDSPEED, S.TRACK, S.VERTICAL_RATE, S.ONGROUND)
+STALE_SPEED_MPS = 5.0  # as specmon.quality.clean: a repeated position while moving is stale
+MIN_MAX_GAP_S = 5.0  # as specmon.quality.default_max_gap
+
+
+@dataclass
+class LiveConfig:
+    spec: Spec
+    values: dict[str, float]  # parameter values in SI (V_so included when known)
+    unavailable: dict[str, str] = field(default_factory=dict)  # signal/parameter -> why unknown
+    runway: Runway | None = None  # fixed runway (--runway / --runway-threshold)
+    runways: list[Runway] = field(default_factory=list)  # candidates (--airport)
+    alt_offset_m: float = 0.0  # added to the source altitude to get altitude MSL
+    gate_height_m: float = 1000 * FT
+    from_x_m: float | None = None  # the paper's window instead of the height gate
+    wind: tuple[float, float] | None = None  # (from deg true, m/s): Φ1 on airspeed
+    max_gap_s: float | None = None  # None: as offline, max(5 s, 3 sampling periods)
+    stale_after_s: float = 2.0
+    vanish_after_s: float = 60.0
+    history_s: float = 180.0  # samples kept before establishment (for the offline report)
+    after_s: float = 60.0  # samples kept after h ≤ h_f (touchdown, roll-out: the datum)
+    max_samples: int = 20_000  # per aircraft; beyond, the approach is closed (memory bound)
+
+
+# --- events --------------------------------------------------------------------------------
+@dataclass
+class Event:
+    key: str
+    t: float
+
+
+@dataclass
+class Established(Event):
+    runway: Runway
+    x: float
+    h: float
+
+
+@dataclass
+class VerdictChange(Event):
+    spec_id: str
+    name: str
+    old: str
+    new: str
+    x: float
+    h: float
+    margin: float  # the specification's margin at the sample (m or m/s), negative when violated
+    lower: float | None  # the robustness interval after the sample
+    upper: float | None
+
+
+@dataclass
+class Stale(Event):
+    silence_s: float
+    gap_marked: bool
+
+
+@dataclass
+class Resumed(Event):
+    silence_s: float
+
+
+@dataclass
+class Completed(Event):
+    reason: str  # "h ≤ h_f then ground" / "vanished" / "go-around" / "closed" / "memory"
+    label: str
+    aircraft: dict
+    runway: Runway | None
+    verdicts: list[Verdict]  # the online monitor's final answer (empty if never established)
+    samples: pd.DataFrame  # everything kept of this aircraft, geodetic
+    counters: dict[str, int]
+
+    def trace(self, source: str, fmt: str, alt_datum: str) -> Trace:
+        return Trace(self.samples.reset_index(drop=True), source=source, format=fmt,
+                     aircraft=dict(self.aircraft), alt_datum=alt_datum)
+
+
+# --- the monitor protocol -------------------------------------------------------------------
+def default_monitor_factory(spec: Spec, values: dict, unavailable: dict):
+    from .online import OnlineMonitor  # the online monitor, equal to the offline one at the end
+
+    return OnlineMonitor(spec, values, unavailable)
+
+
+def verdict_states(status: Any) -> dict[str, tuple[str, float, float]]:
+    """``{spec id: (status, lower, upper)}`` from an :class:`specmon.online.OnlineStatus`."""
+    return {sid: (status.status(sid), status.bounds[2 * i], status.bounds[2 * i + 1])
+            for i, sid in enumerate(status.ids)}
+
+
+# --- per-aircraft state ----------------------------------------------------------------------
+@dataclass
+class Candidate:
+    """One runway an established aircraft may be landing on, with its own monitor.
+
+    Parallel runways (LFPG 09L/09R) both hold the aircraft in their cones at the gate; like
+    the offline detector, the one the aircraft stays closest to (median |y| over the last
+    5 km) wins, and until the end that can change, so each keeps a monitor.
+    """
+
+    runway: Runway
+    monitor: Any
+    states: dict = field(default_factory=dict)
+    near_abs_y: list = field(default_factory=list)
+    last_abs_y: float = math.inf
+    last_frame: tuple[float, float, float] = (math.nan, math.nan, math.nan)  # x, y, h
+    min_h: float = math.inf
+    done: bool = False  # h ≤ h_f reached: the window has ended
+
+    def score(self) -> float:
+        return float(np.median(self.near_abs_y)) if self.near_abs_y else self.last_abs_y
+
+
+@dataclass
+class AircraftTrack:
+    key: str
+    aircraft: dict
+    history: deque = field(default_factory=deque)  # samples before establishment
+    approach: list = field(default_factory=list)  # samples from establishment on
+    phase: str = "tracking"  # tracking | established | decided
+    candidates: list = field(default_factory=list)
+    lead: Candidate | None = None  # the runway the verdicts are shown for
+    last_t: float = -math.inf  # last sample kept (any)
+    last_fed_t: float | None = None  # last sample fed to the monitor
+    prev_latlon: tuple[float, float] | None = None
+    dts: deque = field(default_factory=lambda: deque(maxlen=64))
+    stale: bool = False
+    gap_marked: bool = False
+    decided_t: float | None = None
+    ground_count: int = 0
+    rearm_t: float = -math.inf
+    counters: dict = field(default_factory=lambda: {"samples": 0, "fed": 0, "duplicate": 0, "backwards": 0,
+                                                    "stale_position": 0, "gaps": 0})
+
+    @property
+    def runway(self) -> Runway | None:
+        return self.lead.runway if self.lead is not None else None
+
+    @property
+    def states(self) -> dict:
+        return self.lead.states if self.lead is not None else {}
+
+    @property
+    def last_frame(self) -> tuple[float, float, float]:
+        return self.lead.last_frame if self.lead is not None else (math.nan, math.nan, math.nan)
+
+    @property
+    def label(self) -> str:
+        a = self.aircraft
+        return str(a.get("callsign") or a.get("icao24") or a.get("sysid") or self.key)
+
+    def all_samples(self) -> pd.DataFrame:
+        rows = list(self.history) + self.approach
+        return pd.DataFrame(rows, columns=_columns(rows))
+
+    def max_gap(self, config: LiveConfig) -> float:
+        if config.max_gap_s is not None:
+            return config.max_gap_s
+        if not self.dts:
+            return MIN_MAX_GAP_S
+        return max(MIN_MAX_GAP_S, 3.0 * float(np.median(self.dts)))
+
+
+def _columns(rows: list[dict]) -> list[str]:
+    cols = list(GEODETIC)
+    for r in rows[:1] + rows[-1:]:
+        cols += [k for k in r if k not in cols]
+    return cols
+
+
+class LiveSession:
+    """Every aircraft of one source; see the module docstring."""
+
+    def __init__(self, config: LiveConfig,
+                 monitor_factory: Callable[[Spec, dict, dict], Any] = default_monitor_factory):
+        self.config = config
+        self.monitor_factory = monitor_factory
+        self.tracks: dict[str, AircraftTrack] = {}
+        self.clock = -math.inf  # the latest sample time seen (feed time)
+        self.counters = {"samples": 0, "established": 0, "completed": 0, "vanished": 0}
+        self._h_f = float(config.values.get("h_f", 15 * FT))
+        self._runways = [config.runway] if config.runway is not None else list(config.runways)
+        self._centre = None
+        if self._runways:
+            self._centre = (float(np.mean([r.lat for r in self._runways])),
+                            float(np.mean([r.lon for r in self._runways])))
+
+    # --- feeding ------------------------------------------------------------------------
+    def add(self, key: str, sample: dict, aircraft: dict | None = None) -> list[Event]:
+        """One geodetic sample of aircraft ``key``; returns what it changed."""
+        events: list[Event] = []
+        tr = self.tracks.get(key)
+        if tr is None:
+            tr = self.tracks[key] = AircraftTrack(key, dict(aircraft or {}))
+        elif aircraft:
+            tr.aircraft.update({k: v for k, v in aircraft.items() if v})
+        t = float(sample[S.TIME])
+        self.counters["samples"] += 1
+        tr.counters["samples"] += 1
+        self.clock = max(self.clock, t)
+        if tr.stale:
+            tr.stale = False
+            events.append(Resumed(key, t, t - tr.last_t))
+        # the offline cleaning, causally: a repeated or earlier timestamp is dropped
+        if t <= tr.last_t:
+            tr.counters["duplicate" if t == tr.last_t else "backwards"] += 1
+            return events
+        if math.isfinite(tr.last_t):
+            tr.dts.append(t - tr.last_t)
+        tr.last_t = t
+        latlon = (sample.get(S.LAT), sample.get(S.LON))
+        stale_pos = (tr.prev_latlon is not None and latlon == tr.prev_latlon
+                     and _num(sample.get(S.GROUNDSPEED)) > STALE_SPEED_MPS)
+        tr.prev_latlon = latlon
+        if tr.phase == "tracking":
+            tr.history.append(sample)
+            while tr.history and t - tr.history[0][S.TIME] > self.config.history_s:
+                tr.history.popleft()
+        else:
+            tr.approach.append(sample)
+        if stale_pos:
+            tr.counters["stale_position"] += 1
+            return events
+        if latlon[0] is None or latlon[1] is None or _isnan(latlon[0]):
+            return events
+
+        if tr.phase == "tracking":
+            if t >= tr.rearm_t:
+                est = self._establish(tr, sample)
+                if est is not None:
+                    events.append(est)
+        if tr.phase == "established":
+            events.extend(self._feed(tr, sample))
+        elif tr.phase == "decided":
+            done = self._after(tr, sample)
+            if done is not None:
+                events.append(done)
+        if tr.phase != "tracking" and len(tr.approach) >= self.config.max_samples:
+            events.append(self._complete(tr, "memory bound reached", open_end=True))
+        return events
+
+    def _frame(self, sample: dict, rw: Runway) -> tuple[float, float, float]:
+        alt = _num(sample.get(S.ALT)) + self.config.alt_offset_m
+        x, y, h = frame.position(sample[S.LAT], sample[S.LON], alt, rw)
+        return float(x), float(y), float(h)
+
+    def _aligned(self, sample: dict, rw: Runway) -> tuple[bool, float, float, float]:
+        """One sample of :func:`specmon.approach.aligned_mask` (same cone, heading, height)."""
+        x, y, h = self._frame(sample, rw)
+        trk = _num(sample.get(S.TRACK))
+        rel = 0.0 if math.isnan(trk) else float(frame.relative_heading(trk, rw))
+        cone = (max(x, 0.0) + approach.ALIGN_CONE_BASE_M) * math.tan(math.radians(approach.ALIGN_CONE_DEG))
+        ok = (0.0 < x < approach.MAX_APPROACH_X_M and abs(y) < cone and abs(rel) < approach.ALIGN_HEADING_DEG
+              and not h > approach.MAX_APPROACH_H_M)
+        return ok, x, y, h
+
+    def _establish(self, tr: AircraftTrack, sample: dict) -> Established | None:
+        if not self._runways or _truthy(sample.get(S.ONGROUND)):
+            return None
+        lat, lon = float(sample[S.LAT]), float(sample[S.LON])
+        if self._centre is not None and self.config.runway is None:
+            # cheap test first: 200 aircraft at 3 messages/s, most far from the airport
+            if float(haversine_m(lat, lon, *self._centre)) > approach.MAX_APPROACH_X_M + 5000:
+                return None
+        found = self._gated(sample, exclude=())
+        if not found:
+            return None
+        found.sort(key=lambda f: f[0])
+        tr.candidates = [Candidate(rw, self.monitor_factory(self.config.spec, dict(self.config.values),
+                                                            dict(self.config.unavailable)))
+                         for _, rw, _, _ in found]
+        tr.lead = tr.candidates[0]
+        tr.phase = "established"
+        tr.last_fed_t = None
+        tr.gap_marked = False
+        self.counters["established"] += 1
+        _, rw, x, h = found[0]
+        return Established(tr.key, float(sample[S.TIME]), rw, x, h)
+
+    def _gated(self, sample: dict, exclude) -> list[tuple[float, Runway, float, float]]:
+        """(|y|, runway, x, h) of each runway this sample is aligned with and past the gate of."""
+        trk = _num(sample.get(S.TRACK))
+        found = []
+        for rw in self._runways:
+            if rw in exclude:
+                continue
+            if not math.isnan(trk) and abs(float(frame.relative_heading(trk, rw))) >= approach.ALIGN_HEADING_DEG:
+                continue
+            ok, x, y, h = self._aligned(sample, rw)
+            if not ok:
+                continue
+            gate = x <= self.config.from_x_m if self.config.from_x_m is not None else h <= self.config.gate_height_m
+            if gate:
+                found.append((abs(y), rw, x, h))
+        return found
+
+    def frame_sample(self, sample: dict, rw: Runway) -> dict:
+        """The runway-frame sample the monitor sees, as :meth:`Trace.in_frame` computes it."""
+        x, y, h = self._frame(sample, rw)
+        gs, trk = _num(sample.get(S.GROUNDSPEED)), _num(sample.get(S.TRACK))
+        climb = _num(sample.get(S.VERTICAL_RATE))
+        u, v, w = (float(a) for a in frame.ground_velocity(gs, trk, climb, rw))
+        if self.config.wind is not None:
+            wdir, wspd = self.config.wind
+            u += wspd * math.cos(math.radians(wdir - rw.heading_deg))
+        out = {k: val for k, val in sample.items() if k not in GEODETIC or k == S.TIME}
+        out.update({S.TIME: float(sample[S.TIME]), S.X: x, S.Y: y, S.H: h, S.U: u, S.V: v, S.W: w})
+        return out
+
+    def _feed(self, tr: AircraftTrack, sample: dict) -> list[Event]:
+        events: list[Event] = []
+        t = float(sample[S.TIME])
+        prev = tr.last_fed_t
+        gap = prev is not None and t - prev > tr.max_gap(self.config) and not tr.gap_marked
+        if gap:
+            tr.counters["gaps"] += 1
+        tr.gap_marked = False
+        tr.last_fed_t = t
+        tr.counters["fed"] += 1
+        if len(tr.candidates) < len(self._runways):
+            # a parallel runway's gate may come a sample or two later (its threshold is higher)
+            for _, rw, _, _ in self._gated(sample, exclude=[c.runway for c in tr.candidates]):
+                tr.candidates.append(Candidate(rw, self.monitor_factory(
+                    self.config.spec, dict(self.config.values), dict(self.config.unavailable))))
+        for c in tr.candidates:
+            fs = self.frame_sample(sample, c.runway)
+            self._track_y(c, fs)
+            if c.done:
+                continue
+            if gap:
+                c.monitor.mark_gap(f"gap of {t - prev:.1f} s in the data")
+            status = c.monitor.update(fs)
+            c.min_h = min(c.min_h, fs[S.H])
+            changes = self._changes(tr, c, status)
+            if c is tr.lead:
+                events.extend(changes)
+            if fs[S.H] <= self._h_f:
+                c.done = True
+        events.extend(self._relead(tr, t))
+        lead = tr.lead
+        h = lead.last_frame[2]
+        if lead.done:
+            tr.phase = "decided"
+            tr.decided_t = t
+        elif h > lead.min_h + 150.0 or h > approach.MAX_APPROACH_H_M:
+            # climbing away well above the lowest point: a go-around, the window ends
+            events.append(self._complete(tr, "go-around", open_end=False))
+        return events
+
+    @staticmethod
+    def _track_y(c: Candidate, fs: dict) -> None:
+        x, y = fs[S.X], fs[S.Y]
+        c.last_frame = (x, y, fs[S.H])
+        c.last_abs_y = abs(y)
+        if -500.0 < x < 5000.0:  # as the offline detector: the fit over the last 5 km
+            c.near_abs_y.append(abs(y))
+
+    def _relead(self, tr: AircraftTrack, t: float) -> list[Event]:
+        if len(tr.candidates) < 2:
+            return []
+        best = min(tr.candidates, key=Candidate.score)
+        if best is tr.lead or best.score() >= tr.lead.score():
+            return []
+        tr.lead = best
+        x, _, h = best.last_frame
+        events: list[Event] = [Established(tr.key, t, best.runway, x, h)]
+        for sid, (st, lo, hi) in best.states.items():
+            if st != UNKNOWN:  # what is already decided on the runway now judged
+                events.append(VerdictChange(tr.key, t, sid, self._name(sid), UNKNOWN, st, x, h, math.nan, lo, hi))
+        return events
+
+    def _changes(self, tr: AircraftTrack, c: Candidate, status) -> list[Event]:
+        """The verdicts this sample decided (final: the online interval only narrows)."""
+        states = verdict_states(status)
+        events = []
+        for ch in status.changes:
+            lo, hi = states.get(ch.id, (None, None, None))[1:]
+            events.append(VerdictChange(tr.key, ch.t, ch.id, ch.name, UNKNOWN, ch.status, ch.x, ch.h, ch.margin,
+                                        lo, hi))
+        c.states = states
+        return events
+
+    def _name(self, sid: str) -> str:
+        spec = self.config.spec
+        if spec.formula is not None and spec.formula.id == sid:
+            return spec.formula.name
+        for s in spec.specs:
+            if s.id == sid:
+                return s.name
+        return sid
+
+    def _after(self, tr: AircraftTrack, sample: dict) -> Completed | None:
+        """After h ≤ h_f: keep the touchdown and roll-out (the offline datum needs them)."""
+        for c in tr.candidates:
+            self._track_y(c, self.frame_sample(sample, c.runway))
+        self._relead(tr, float(sample[S.TIME]))
+        if _truthy(sample.get(S.ONGROUND)):
+            tr.ground_count += 1
+        t = float(sample[S.TIME])
+        slow = _num(sample.get(S.GROUNDSPEED)) < 15.0
+        if tr.ground_count >= 10 or slow or t - tr.decided_t > self.config.after_s:
+            return self._complete(tr, "landed" if (tr.ground_count or slow) else "h ≤ h_f", open_end=False)
+        return None
+
+    # --- time passing -----------------------------------------------------------------------
+    def tick(self, now: float) -> list[Event]:
+        """Staleness and vanishing at time ``now`` (same clock as the samples)."""
+        events: list[Event] = []
+        for key in list(self.tracks):
+            tr = self.tracks[key]
+            silence = now - tr.last_t
+            if tr.phase in ("established", "decided"):
+                if silence > self.config.vanish_after_s:
+                    events.append(self._complete(tr, "vanished", open_end=tr.phase == "established"))
+                    self.counters["vanished"] += 1
+                    self.tracks.pop(key, None)
+                    continue
+                if tr.phase == "established":
+                    gap = silence > tr.max_gap(self.config)
+                    if gap and not tr.gap_marked:
+                        # the link went quiet: what it did not say is unknown, at once
+                        for c in tr.candidates:
+                            if not c.done:
+                                c.monitor.mark_gap(f"link silent for more than {tr.max_gap(self.config):.1f} s")
+                        tr.counters["gaps"] += 1
+                        tr.gap_marked = True
+                        events.append(Stale(key, now, silence, True))
+                        tr.stale = True
+                    elif silence > self.config.stale_after_s and not tr.stale:
+                        tr.stale = True
+                        events.append(Stale(key, now, silence, False))
+            elif silence > self.config.vanish_after_s:
+                self.tracks.pop(key, None)  # never established: nothing to report
+                self.counters["vanished"] += 1
+        return events
+
+    def close(self) -> list[Event]:
+        """The end of the session (Ctrl-C, end of feed): every open approach is reported."""
+        events: list[Event] = []
+        for key in list(self.tracks):
+            tr = self.tracks[key]
+            if tr.phase != "tracking":
+                events.append(self._complete(tr, "closed", open_end=tr.phase == "established"))
+        return events
+
+    def _complete(self, tr: AircraftTrack, reason: str, open_end: bool) -> Completed:
+        verdicts: list[Verdict] = []
+        for c in tr.candidates:
+            v = c.monitor.finish(open_end and not c.done)
+            if c is tr.lead:
+                verdicts = v
+        done = Completed(tr.key, tr.last_t, reason, tr.label, dict(tr.aircraft), tr.runway, verdicts,
+                         tr.all_samples(), dict(tr.counters))
+        self.counters["completed"] += 1
+        # start over: the aircraft may fly another approach; not before it has left this one
+        tr.history = deque()
+        tr.approach = []
+        tr.phase, tr.candidates, tr.lead = "tracking", [], None
+        tr.decided_t, tr.ground_count, tr.stale, tr.gap_marked = None, 0, False, False
+        tr.rearm_t = tr.last_t + 120.0
+        return done
+
+    # --- reading ------------------------------------------------------------------------------
+    def in_progress(self) -> list[AircraftTrack]:
+        return [tr for tr in self.tracks.values() if tr.phase != "tracking"]
+
+
+def _num(v) -> float:
+    if v is None:
+        return math.nan
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _isnan(v) -> bool:
+    return isinstance(v, float) and math.isnan(v)
+
+
+def _truthy(v) -> bool:
+    if v is None or _isnan(v):
+        return False
+    return bool(v)
+
+
+def summarise(states: dict) -> str:
+    """``phi? phi1✓ phi2✗ …`` for a status line."""
+    mark = {SATISFIED: "✓", VIOLATED: "✗", UNKNOWN: "?"}
+    return " ".join(f"{sid}{mark.get(st[0], '?')}" for sid, st in states.items())
+
+
+def events_of(kind: type, events: Iterable[Event]) -> list:
+    return [e for e in events if isinstance(e, kind)]
