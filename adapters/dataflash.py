@@ -39,13 +39,13 @@ AIR_DATA_MAX_GAP_S = 1.5
 GNSS_MAX_GAP_S = 1.0
 
 
-def sniff_bin(path, head) -> bool:
+def sniff_bin(head) -> bool:
     """Binary DataFlash: starts with a message header whose type is FMT (0x80)."""
     raw = getattr(head, "raw", head)
     return len(raw) >= 3 and raw[:2] == BINARY_MAGIC and raw[2] == 0x80
 
 
-def sniff_log(path, head) -> bool:
+def sniff_log(head) -> bool:
     """Text DataFlash: the first line is the FMT of FMT (``FMT, 128, 89, FMT, BBnNZ, ...``)."""
     text = getattr(head, "text", None)
     if text is None:
@@ -75,7 +75,7 @@ def read(path, gps_instance: int = 0, **_options) -> list[Trace]:
         head = fh.read(256)
     if head[:2] == BINARY_MAGIC:
         return [_read_binary(source, size, gps_instance)]
-    if sniff_log(source, head):
+    if sniff_log(head):
         return [_read_text(source, gps_instance)]
     raise InputError("not a DataFlash log: it starts neither with the binary header 0xA3 0x95 "
                      "nor with a text FMT line", source, "byte 0")

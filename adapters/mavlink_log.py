@@ -44,8 +44,9 @@ _EPOCH_2000_US = 946_684_800 * 10**6
 _EPOCH_2100_US = 4_102_444_800 * 10**6
 
 
-def sniff(path, head: bytes) -> bool:
+def sniff(head) -> bool:
     """Two consecutive tlog records: a plausible µs timestamp, then a MAVLink packet."""
+    head = bytes(getattr(head, "raw", head))  # adapters.Head or plain bytes
     ofs = 0
     for _ in range(2):
         if len(head) < ofs + 10:

@@ -1,0 +1,173 @@
+"""PX4 ULog (``.ulg``) via pyulog.
+
+Topics (instance 0):
+
+* ``vehicle_global_position`` — lat, lon (deg), alt (m AMSL): the position;
+  without it, ``vehicle_gps_position`` / ``sensor_gps`` (GNSS, 1e-7 deg, mm);
+* ``vehicle_attitude`` — q (w, x, y, z, body to NED) -> φ, θ, ψ (deg);
+* ``vehicle_angular_velocity`` — xyz (rad/s) -> p, q, r (deg/s);
+* ``vehicle_local_position`` — vx, vy, vz (m/s NED): ground velocity and, with the attitude,
+  the body-frame u, v, w;
+* ``airspeed_validated`` (else ``airspeed``) — true airspeed (m/s).
+
+Time: ULog timestamps are µs since boot.  Where the GNSS topic carries ``time_utc_usec``
+the trace is shifted to POSIX seconds; otherwise it stays in seconds since boot and
+``meta["time_basis"]`` says so.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pandas as pd
+
+from specmon import signals as S
+from specmon.errors import InputError
+from specmon.trace import Finding, Trace
+
+from . import _logs
+
+MAGIC = b"ULog\x01\x12\x35"
+POSITION_TOPICS = ("vehicle_global_position", "vehicle_gps_position", "sensor_gps")
+AIRSPEED_TOPICS = ("airspeed_validated", "airspeed")
+TOPICS = [*POSITION_TOPICS, "vehicle_attitude", "vehicle_angular_velocity", "vehicle_local_position",
+          *AIRSPEED_TOPICS]
+ATTITUDE_MAX_GAP_S = 0.5
+VELOCITY_MAX_GAP_S = 1.0
+AIR_DATA_MAX_GAP_S = 1.5
+
+
+def sniff(head) -> bool:
+    raw = getattr(head, "raw", head)
+    return bytes(raw[:7]) == MAGIC
+
+
+def read(path, **_options) -> list[Trace]:
+    source = str(path)
+    if not os.path.isfile(source):
+        raise InputError("no such file", source)
+    with open(source, "rb") as fh:
+        head = fh.read(16)
+    if len(head) < 16 or head[:7] != MAGIC:
+        raise InputError("not a ULog file (no 'ULog' header)", source, "byte 0")
+    from pyulog import ULog
+
+    with _logs.quiet():
+        try:
+            log = ULog(source, message_name_filter_list=TOPICS)
+        except Exception as exc:  # pyulog raises ULogException, struct.error, IndexError...
+            raise InputError(f"pyulog cannot read it: {type(exc).__name__}: {exc}", source) from None
+    topics = {d.name: d.data for d in log.data_list if d.multi_id == 0}
+    quality = _file_findings(log)
+    return [_trace(topics, log, quality, source)]
+
+
+def _file_findings(log) -> list[Finding]:
+    out = []
+    if log.file_corruption:
+        out.append(Finding("corrupt", "pyulog found corrupted data in the log and resynchronised; "
+                                      "messages in the damaged part are lost", severity="warning"))
+    drops = log.dropouts
+    if drops:
+        total = sum(d.duration for d in drops)
+        out.append(Finding("dropout", f"{len(drops)} logger dropouts ({total} ms lost in total)",
+                           drops[0].timestamp * 1e-6, drops[-1].timestamp * 1e-6, "warning"))
+    return out
+
+
+def _array(data: dict, name: str) -> np.ndarray:
+    return np.asarray(data[name], dtype=float)
+
+
+def _trace(topics: dict, log, quality: list[Finding], source: str) -> Trace:
+    present = sorted(topics)
+    notes: dict[str, str] = {}
+    gpos = topics.get("vehicle_global_position")
+    gnss_name = next((n for n in ("vehicle_gps_position", "sensor_gps") if n in topics), None)
+    gnss = topics.get(gnss_name) if gnss_name else None
+    if gpos is not None and len(gpos["timestamp"]):
+        t = gpos["timestamp"].astype(np.int64)
+        d = pd.DataFrame({S.TIME: t * 1e-6, S.LAT: _array(gpos, "lat"), S.LON: _array(gpos, "lon"),
+                          S.ALT: _array(gpos, "alt")})
+        position_source = "vehicle_global_position"
+        notes["altitude_note"] = "alt = vehicle_global_position.alt (estimator, m AMSL)"
+    elif gnss is not None and len(gnss["timestamp"]):
+        t = gnss["timestamp"].astype(np.int64)
+        lat = _array(gnss, "lat") if "lat" in gnss else _array(gnss, "latitude_deg") * 1e7
+        lon = _array(gnss, "lon") if "lon" in gnss else _array(gnss, "longitude_deg") * 1e7
+        alt = _array(gnss, "alt") * 1e-3 if "alt" in gnss else _array(gnss, "altitude_msl_m")
+        d = pd.DataFrame({S.TIME: t * 1e-6, S.LAT: lat * 1e-7, S.LON: lon * 1e-7, S.ALT: alt})
+        position_source = gnss_name
+        notes["altitude_note"] = f"alt = {gnss_name}.alt (GNSS, m MSL)"
+        quality.append(Finding("source", f"no vehicle_global_position: positions from {gnss_name}",
+                               severity="info"))
+    else:
+        raise InputError("no position topic (vehicle_global_position, vehicle_gps_position or "
+                         f"sensor_gps) in the log; it has {', '.join(present) or 'none of the topics read'}",
+                         source)
+    tb = d[S.TIME].to_numpy(dtype=float)
+    missing = [n for n in ("vehicle_attitude", "vehicle_local_position") if n not in topics]
+    if not any(n in topics for n in AIRSPEED_TOPICS):
+        missing.append("airspeed_validated/airspeed")
+    if missing:
+        quality.append(Finding("missing", f"topics not in the log: {', '.join(missing)}; the trace "
+                                          "lacks what they carry", severity="info"))
+
+    att = topics.get("vehicle_attitude")
+    if att is not None:
+        phi, theta, psi = _logs.euler_from_quaternion(*(_array(att, f"q[{i}]") for i in range(4)))
+        at = att["timestamp"] * 1e-6
+        d[S.PHI] = _logs.onto(tb, at, phi, ATTITUDE_MAX_GAP_S)
+        d[S.THETA] = _logs.onto(tb, at, theta, ATTITUDE_MAX_GAP_S)
+        d[S.PSI] = _logs.onto(tb, at, psi, ATTITUDE_MAX_GAP_S, angle=True)
+    rates = topics.get("vehicle_angular_velocity")
+    if rates is not None:
+        rt = rates["timestamp"] * 1e-6
+        for col, i in ((S.P, 0), (S.Q, 1), (S.R, 2)):
+            d[col] = _logs.onto(tb, rt, np.degrees(_array(rates, f"xyz[{i}]")), ATTITUDE_MAX_GAP_S)
+    vned = None
+    lpos = topics.get("vehicle_local_position")
+    if lpos is not None:
+        lt = lpos["timestamp"] * 1e-6
+        vned = tuple(_logs.onto(tb, lt, _array(lpos, c), VELOCITY_MAX_GAP_S) for c in ("vx", "vy", "vz"))
+        d[S.GROUNDSPEED], d[S.TRACK], d[S.VERTICAL_RATE] = _logs.ground_from_ned(*vned)
+    air_name = next((n for n in AIRSPEED_TOPICS if n in topics), None)
+    if air_name:
+        air = topics[air_name]
+        d[S.AIRSPEED] = _logs.onto(tb, air["timestamp"] * 1e-6, _array(air, "true_airspeed_m_s"),
+                                   AIR_DATA_MAX_GAP_S)
+        notes["airspeed_note"] = f"airspeed = {air_name}.true_airspeed_m_s"
+    if gnss is not None and position_source == "vehicle_global_position" and "alt" in gnss:
+        d[S.ALT_GEOMETRIC] = _logs.onto(tb, gnss["timestamp"] * 1e-6, _array(gnss, "alt") * 1e-3, 1.0)
+        notes["altitude_note"] += f"; alt_geometric = {gnss_name}.alt (GNSS, m MSL)"
+    d[S.LINE] = np.arange(1, len(d) + 1)
+    notes["velocity_note"] = (_logs.add_body_velocity(d, *vned, source="vehicle_local_position vx/vy/vz")
+                              if vned is not None else _logs.VELOCITY_NOTE_GROUND)
+
+    offset, basis = _utc_offset(gnss)
+    d[S.TIME] = d[S.TIME] + offset
+    for i, f in enumerate(quality):
+        if f.kind == "dropout" and offset:
+            quality[i] = Finding(f.kind, f.message, f.t_start + offset, f.t_end + offset, f.severity)
+    d, dropped = _logs.clean_positions(d)
+    quality.extend(dropped)
+    if len(d) == 0:
+        raise InputError("no valid position left after dropping impossible samples", source)
+    info = log.msg_info_dict
+    aircraft = {k: v for k, v in (("type", info.get("sys_name")), ("autopilot", "PX4"),
+                                  ("hardware", info.get("ver_hw"))) if v}
+    meta = {"position_source": position_source, "topics": present, "time_basis": basis,
+            "line_basis": f"sample number of {position_source} (1-based)", **notes}
+    return _logs.make_trace(d, source, "ulg", aircraft, meta, quality)
+
+
+def _utc_offset(gnss) -> tuple[float, str]:
+    """Seconds to add to boot time to get POSIX time, from the GNSS UTC stamps."""
+    if gnss is not None and "time_utc_usec" in gnss:
+        utc = gnss["time_utc_usec"].astype(np.int64)
+        ok = utc > 0
+        if ok.any():
+            off = np.median((utc[ok] - gnss["timestamp"].astype(np.int64)[ok]) * 1e-6)
+            return float(off), "POSIX s (boot time + GNSS time_utc_usec offset)"
+    return 0.0, "s since boot (no GNSS UTC time in the log)"
