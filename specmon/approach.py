@@ -29,7 +29,7 @@ MAX_APPROACH_X_M = 25_000.0
 MAX_APPROACH_H_M = 1500.0  # above the threshold (generous: the datum is not known yet)
 MERGE_GAP_S = 30.0  # aligned runs closer than this are one approach
 SEARCH_RADIUS_M = 30_000.0
-DATUM_MAX_UNCERTAINTY_M = 15.0  # beyond this (50 ft) Φ5 is not judged
+DATUM_MAX_UNCERTAINTY_M = 30.0  # beyond this (100 ft) heights are not used at all
 # Pressure altitude reported on the ground differs from the runway elevation by more than the
 # 25-ft steps: antenna and static-port height, ground effect on the static pressure. The 20
 # OpenSky landings of 2021-10-07 at Paris give offsets with a spread of about 5 m for one QNH.

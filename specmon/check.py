@@ -61,8 +61,16 @@ def check_trace(trace: Trace, opts: CheckOptions) -> FlightResult:
     else:
         segments = find_approaches(cleaned, opts.db, opts.runway)
         runway_source = opts.runway_source or ("detected from the track" if opts.runway is None else "given")
-    for k, seg in enumerate(segments, 1):
-        result.approaches.append(_judge_approach(cleaned, seg, k, runway_source, opts))
+    skipped = []
+    for seg in segments:
+        try:
+            result.approaches.append(_judge_approach(cleaned, seg, len(result.approaches) + 1, runway_source, opts))
+        except InputError as exc:  # one approach that cannot be judged does not hide the others
+            skipped.append(exc)
+            result.quality.append(Finding("approach", f"approach to {seg.runway.name} not judged: {exc.problem}",
+                                          float(cleaned.t[seg.start]), float(cleaned.t[seg.stop]), "warning"))
+    if not result.approaches:
+        raise skipped[0]
     return result
 
 
@@ -183,7 +191,7 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
         gate_rows = np.flatnonzero(h[:n_seg] <= opts.gate_height_m)
         gate_text = f"established on the centreline and below {opts.gate_height_m / FT:.0f} ft above the threshold"
     if not len(gate_rows):
-        raise InputError(f"approach {seg.runway.name}: the track never passes the gate ({gate_text}); "
+        raise InputError(f"approach to {seg.runway.name}: the track never passes the gate ({gate_text}); "
                          f"it stays above {np.nanmin(h[:n_seg]):.0f} m", framed.source)
     g = int(gate_rows[0])
     reached = np.flatnonzero(h[g:] <= h_f)
@@ -202,8 +210,8 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
     if not heights_known:
         psi = psi_all[g:end + 1]
     if len(win) < MIN_WINDOW_SAMPLES:
-        raise InputError(f"approach to {seg.runway.name}: the final-approach window ({gate_text} to {end_text}) "
-                         f"holds {len(win)} sample(s); at least {MIN_WINDOW_SAMPLES} are needed", framed.source)
+        raise InputError(f"the final-approach window ({gate_text} to {end_text}) holds {len(win)} sample(s); "
+                         f"at least {MIN_WINDOW_SAMPLES} are needed", framed.source)
     wt = win.t
     max_gap = opts.max_gap_s or default_max_gap(framed.t)
     gap_after = gaps(wt, max_gap)
@@ -218,4 +226,5 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
     info = WindowInfo(gate_text, end_text, float(wt[0]), float(wt[-1]), float(wx[0]), float(wx[-1]),
                       float(wh[0]), float(wh[-1]), len(win))
     approach_trace = framed.rows(0, end + 1)
-    return Window(win, gap_after, open_end, reasons, psi), info, approach_trace
+    h_unc = framed.datum.uncertainty_m if (heights_known and framed.datum is not None) else 0.0
+    return Window(win, gap_after, open_end, reasons, psi, h_unc), info, approach_trace

@@ -224,6 +224,13 @@ class LiveSession:
             self._centre = (float(np.mean([r.lat for r in self._runways])),
                             float(np.mean([r.lon for r in self._runways])))
 
+    def set_runways(self, runways: list[Runway]) -> None:
+        """The candidate runways (automatic detection: those near the vehicle)."""
+        if self.config.runway is not None:
+            return
+        self._runways = list(runways)
+        self._centre = None  # near-by runways of several airports: no single centre to pre-filter on
+
     # --- feeding ------------------------------------------------------------------------
     def add(self, key: str, sample: dict, aircraft: dict | None = None) -> list[Event]:
         """One geodetic sample of aircraft ``key``; returns what it changed."""

@@ -135,6 +135,8 @@ class Window:
     gap_reasons: list[str] = field(default_factory=list)
     # when heights are unusable the window ends by distance instead: ψ per sample given here
     psi: np.ndarray | None = None
+    # ± uncertainty of h (the altitude datum): bounds on h are decided only beyond it
+    h_uncertainty: float = 0.0
 
 
 def spec_margins(spec: BoundSpec, columns: dict, values: dict):
@@ -198,6 +200,9 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
         return np.append(out, np.nan) if window.open_end else out
 
     verdicts: list[Verdict] = []
+    spread: dict[str, float] = {}
+    # the window's end (h ≤ h_f) is taken on the nominal datum; only the bounds on h widen
+    psi_spread = 0.0
     per_spec: dict[str, np.ndarray] = {}
     norms: dict[str, np.ndarray] = {}
     for sp in spec.specs:
@@ -213,17 +218,22 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
             continue
         margin, norm, env = spec_margins(sp, cols, values)
         per_spec[sp.id], norms[sp.id] = margin, norm
+        spread[sp.id] = window.h_uncertainty if S.H in sp.signals(set(values)) else 0.0
         verdicts.append(_judge(sp.id, sp.name, sp.formula, margin, norm, psi, extend, window, t, x, h,
-                               signal=env[0], envelope=(env[1], env[2]), invariant=True))
+                               signal=env[0], envelope=(env[1], env[2]), invariant=True,
+                               spread=spread[sp.id], psi_spread=psi_spread))
 
     if spec.formula is not None:
         f = spec.formula
-        conj = np.full(n, np.inf)
-        nconj = np.full(n, np.inf)
+        conj, nconj = np.full(n, np.inf), np.full(n, np.inf)
+        conj_lo, conj_hi = np.full(n, np.inf), np.full(n, np.inf)
         for cid in f.conjuncts:
             conj = np.minimum(conj, per_spec[cid])  # NaN propagates: unknown stays unknown
             nconj = np.minimum(nconj, norms[cid])
-        phi = _judge(f.id, f.name, f.text, conj, nconj, psi, extend, window, t, x, h)
+            conj_lo = np.minimum(conj_lo, per_spec[cid] - spread.get(cid, 0.0))
+            conj_hi = np.minimum(conj_hi, per_spec[cid] + spread.get(cid, 0.0))
+        phi = _judge(f.id, f.name, f.text, conj, nconj, psi, extend, window, t, x, h,
+                     bounds=(conj_lo, conj_hi), psi_spread=psi_spread)
         if f.signal in unavailable:
             phi.status, phi.reason = UNKNOWN, unavailable[f.signal]
         else:
@@ -235,16 +245,23 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
 
 
 def _judge(sid, name, formula, margin, norm, psi, extend, window, t, x, h, signal="", envelope=None,
-           invariant=False) -> Verdict:
+           invariant=False, spread=0.0, psi_spread=0.0, bounds=None) -> Verdict:
+    """``bounds`` (or ``margin ± spread``) are the margins at the two ends of what the data
+    allow (the datum's uncertainty); the verdict is decided only when both ends agree."""
     n = len(margin)
     psi_eff = np.full(n, -np.inf) if psi is None else psi
     done = np.flatnonzero(psi_eff >= 0)
     end = int(done[0]) if len(done) else n
+    m_lo, m_hi = bounds if bounds is not None else (margin - spread, margin + spread)
     if invariant or psi is None:
-        value, lower, upper = invariant_interval(margin[:end], bool(window.unknown_after[:end].any())
-                                                 or (window.open_end and end == n))
+        incomplete = bool(window.unknown_after[:end].any()) or (window.open_end and end == n)
+        value = invariant_interval(margin[:end], incomplete)[0]
+        lower = invariant_interval(m_lo[:end], incomplete)[1]
+        upper = invariant_interval(m_hi[:end], incomplete)[2]
     else:
-        value, lower, upper = until_interval(extend(margin), extend(psi_eff))
+        value = until_interval(extend(margin), extend(psi_eff))[0]
+        lower = until_interval(extend(m_lo), extend(psi_eff - psi_spread))[1]
+        upper = until_interval(extend(m_hi), extend(psi_eff + psi_spread))[2]
     judged = margin[:end]
     status = _status(lower, upper)
     reasons = []
@@ -254,6 +271,8 @@ def _judge(sid, name, formula, margin, norm, psi, extend, window, t, x, h, signa
         reasons.extend(window.gap_reasons)
         if window.open_end and not len(done):
             reasons.append("the data end before h ≤ h_f")
+        if (spread or psi_spread or bounds is not None) and window.h_uncertainty and not reasons:
+            reasons.append(f"the margin is within the altitude datum's uncertainty (±{window.h_uncertainty:.1f} m)")
     first = None
     neg = np.flatnonzero(judged < 0)
     if len(neg):
@@ -262,7 +281,8 @@ def _judge(sid, name, formula, margin, norm, psi, extend, window, t, x, h, signa
                  "h": float(h[i]) if h is not None else None, "margin": float(judged[i])}
     intervals = _intervals(judged, t, x)
     finite_norm = norm[:end][np.isfinite(norm[:end])] if norm is not None else np.array([])
-    exact = lower == upper  # decided on complete data: the robustness is a number, else an interval
+    # a number when the data decide it exactly; an interval (lower, upper) otherwise
+    exact = lower == upper or (np.isfinite(lower) and np.isfinite(upper))
     return Verdict(sid, name, formula, status, value if exact else None, lower, upper,
                    float(finite_norm.min()) if len(finite_norm) else None, first, intervals,
                    "; ".join(reasons), margin, norm, signal, envelope)

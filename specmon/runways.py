@@ -69,13 +69,15 @@ def min_max(v):
 
 
 def destination(lat: float, lon: float, bearing_deg: float, distance_m: float) -> tuple[float, float]:
-    """Great-circle destination point (spherical earth; sub-metre over a runway's length)."""
-    phi1, lam1, brg = map(math.radians, (lat, lon, bearing_deg))
-    delta = distance_m / EARTH_RADIUS_M
-    phi2 = math.asin(math.sin(phi1) * math.cos(delta) + math.cos(phi1) * math.sin(delta) * math.cos(brg))
-    lam2 = lam1 + math.atan2(math.sin(brg) * math.sin(delta) * math.cos(phi1),
-                             math.cos(delta) - math.sin(phi1) * math.sin(phi2))
-    return math.degrees(phi2), (math.degrees(lam2) + 540.0) % 360.0 - 180.0
+    """Point at ``distance_m`` along the WGS-84 geodesic from (lat, lon) at ``bearing_deg``."""
+    from pymap3d.vincenty import vreckon
+
+    if distance_m == 0:
+        return lat, lon
+    if distance_m < 0:
+        bearing_deg, distance_m = bearing_deg + 180.0, -distance_m
+    lat2, lon2 = vreckon(lat, lon, distance_m, bearing_deg % 360.0)
+    return float(lat2), (float(lon2) + 540.0) % 360.0 - 180.0
 
 
 def bearing(lat1, lon1, lat2, lon2):

@@ -9,7 +9,6 @@ on x < 800 m) with ground truth, noisy truth (``--noise y=6.5``) or the vision e
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from ..errors import InputError
@@ -146,37 +145,34 @@ def run(args) -> int:
 
         for path in landing_path_figures(trace, args.figures, verdicts=verdicts):
             print(f"figure: {path}")
-    _reports(flight, args)
+    _reports(flight, spec, args)
     return 1 if any(v.status == "violated" for v in verdicts) else 0
 
 
 def _print(flight, verdicts, result, online) -> None:
-    try:
-        from ..report.terminal import render_flight
-    except ImportError:
-        render_flight = None
-    if render_flight is not None:
-        render_flight(flight)
-    else:
-        for v in verdicts:
-            rob = "—" if v.robustness is None else f"{v.robustness:+.3f}"
-            print(f"{v.id:5s} {v.name:22s} {v.status:9s} robustness {rob}")
+    from ..report.terminal import render_flight
+
+    render_flight(flight)
     print(flight.approaches[0].notes[0])
-    if online is not None and online.last is not None:
-        print(f"online monitor: {online.last}")
+    if online is not None and online.verdicts:
+        live = {v.id: v.status for v in online.verdicts}
+        same = all(live.get(v.id) == v.status for v in verdicts)
+        decided = ", ".join(f"{c.id} {c.status} at x = {c.x:.0f} m" for c in online.decided) or "nothing decided"
+        print(f"online monitor (hook, {online.fed} samples): Φ {live.get('phi')}; {decided}; "
+              f"{'agrees with' if same else 'DIFFERS from'} the offline check")
 
 
-def _reports(flight, args) -> None:
-    """JSON / HTML / JUnit through specmon.report's writers, where they exist."""
-    for option, module, func in (("json", "json_report", "write_json"), ("html", "html", "write_html"),
-                                 ("junit", "junit", "write_junit")):
-        target = getattr(args, option)
-        if target is None:
-            continue
-        try:
-            mod = __import__(f"specmon.report.{module}", fromlist=[func])
-            writer = getattr(mod, func)
-        except (ImportError, AttributeError):
-            print(f"--{option}: the {option} report writer is not available yet", file=sys.stderr)
-            continue
-        writer([flight], target)
+def _reports(flight, spec, args) -> None:
+    """The same reports as ``specmon check`` writes (specmon.report)."""
+    if args.json:
+        from ..report.json_report import write_json
+
+        write_json([flight], args.json, spec)
+    if args.html:
+        from ..report.html import write_html
+
+        write_html([flight], args.html, spec)
+    if args.junit:
+        from ..report.junit import write_junit
+
+        write_junit([flight], args.junit)

@@ -226,12 +226,19 @@ _RC = {"font.size": 8.5, "axes.titlesize": 9, "axes.labelsize": 8.5, "legend.fon
        "path.simplify": True, "agg.path.chunksize": 10000}
 
 
-def _figure(width: float, height: float):
+def _figure(width: float, height: float, rows: int = 1, cols: int = 1, right: float = 0.2):
+    """A figure with fixed margins (inches).  Not the constrained layout engine: it doubles
+    the drawing time, and the page must stay under about a second per approach."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(width, height), layout="constrained")
+    fig = Figure(figsize=(width, height))
     FigureCanvasAgg(fig)
+    left, top, bottom, gap_h, gap_w = 0.7, 0.3, 0.45, 0.75, 0.75
+    axis_h = (height - top - bottom - (rows - 1) * gap_h) / rows
+    axis_w = (width - left - right - (cols - 1) * gap_w) / cols
+    fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height,
+                        hspace=gap_h / axis_h if rows > 1 else 0.2, wspace=gap_w / axis_w if cols > 1 else 0.2)
     return fig
 
 
@@ -328,7 +335,7 @@ def spec_figure(a: ApproachResult):
         return None
     cols = 2
     rows = math.ceil(count / cols)
-    fig = _figure(10.0, 2.35 * rows + 0.3)
+    fig = _figure(10.0, 2.35 * rows + 0.3, rows, cols)
     axes = fig.subplots(rows, cols, squeeze=False).ravel()
     gaps = gap_spans(tr)
     for ax, v in zip(axes, panels):
@@ -393,7 +400,7 @@ def profile_figure(a: ApproachResult):
     full = a.approach_trace if a.approach_trace is not None and len(a.approach_trace) else a.trace
     if full is None or len(full) == 0 or not full.has(S.X, S.H):
         return None
-    fig = _figure(10.0, 6.2)
+    fig = _figure(10.0, 6.2, 2, 1, right=0.6)
     ax_v, ax_h = fig.subplots(2, 1)
     xf, hf = full[S.X], full[S.H]
     xw = a.trace[S.X] if len(a.trace) else np.array([])
@@ -470,7 +477,7 @@ def attitude_figure(a: ApproachResult):
         return None
     x = tr[S.X]
     n = (1 if angles else 0) + (1 if rates else 0)
-    fig = _figure(10.0, 2.5 * n + 0.3)
+    fig = _figure(10.0, 2.5 * n + 0.3, n)
     axes = list(fig.subplots(n, 1, squeeze=False).ravel())
     if angles:
         ax = axes.pop(0)
@@ -508,7 +515,7 @@ def truth_figure(a: ApproachResult):
     if not pairs or not tr.has(S.X):
         return None
     x = tr[S.X]
-    fig = _figure(10.0, 2.0 * len(pairs) + 0.3)
+    fig = _figure(10.0, 2.2 * len(pairs) + 0.3, len(pairs), 2)
     axes = fig.subplots(len(pairs), 2, squeeze=False)
     for (ax_v, ax_e), name in zip(axes, pairs):
         truth, est = tr[S.TRUE_PREFIX + name], tr[S.EST_PREFIX + name]
