@@ -14,7 +14,8 @@ Adding a format: one line, in this file, below the built-in ones::
     register("tlog", sniff=mavlink.sniff, read=mavlink.read,
              description="MAVLink telemetry log (.tlog)", telltale="MAVLink v1/v2 frames")
 
-- ``sniff(head: Head) -> bool`` says from the first bytes whether the file is this format.
+- ``sniff(head: Head) -> bool`` (or ``sniff(path, raw: bytes) -> bool``, given ``head.raw``)
+  says from the first bytes whether the file is this format.
   ``head.raw`` is the first 64 KiB as stored, ``head.data`` the same after gunzip (gzip is
   recognised by content), ``head.text`` its UTF-8 text or ``None`` when binary,
   ``head.first_line`` the first non-blank line, ``head.suffix`` the lower-case suffix
@@ -35,6 +36,7 @@ per-run state).
 from __future__ import annotations
 
 import gzip
+import inspect
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -86,8 +88,24 @@ FORMATS: dict[str, str] = {}
 def register(name: str, sniff: Callable[[Head], bool], read: Callable[..., Trace | list[Trace]],
              description: str, telltale: str = "", needs_mapping: bool = False) -> None:
     """Add a format (see the module docstring); a later registration of a name replaces it."""
+    if _positional_arity(sniff) >= 2:  # the (path, raw bytes) form
+        sniff = _bytes_sniffer(sniff)
     _REGISTRY[name] = Format(name, sniff, read, description, telltale, needs_mapping)
     FORMATS[name] = description
+
+
+def _positional_arity(fn: Callable) -> int:
+    try:
+        params = inspect.signature(fn).parameters.values()
+    except (TypeError, ValueError):
+        return 1
+    return sum(p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) and p.default is p.empty for p in params)
+
+
+def _bytes_sniffer(fn: Callable[[str, bytes], bool]) -> Callable[[Head], bool]:
+    def sniff(head: Head) -> bool:
+        return fn(head.path, head.raw)
+    return sniff
 
 
 # Order matters: the most specific telltales first.
@@ -129,15 +147,11 @@ def read_head(path: str) -> Head:
             data = zlib.decompressobj(wbits=31).decompress(raw, HEAD_BYTES)
         except zlib.error:
             data = b""
-    text: str | None
-    if b"\x00" in data:
+    # NUL bytes mean binary; text in another encoding is still text for sniffing (the reader
+    # then says which line is not UTF-8)
+    text = None if b"\x00" in data else data.decode("utf-8-sig", errors="replace")
+    if text and text.count("\ufffd") > max(8, len(text) // 100):  # mostly undecodable: binary
         text = None
-    else:
-        try:
-            text = data.decode("utf-8-sig")
-        except UnicodeDecodeError as exc:
-            # the head may end inside a multi-byte character; binary if it fails earlier
-            text = data[: exc.start].decode("utf-8-sig") if exc.start > len(data) - 4 else None
     suffixes = [s.lower() for s in p.suffixes]
     suffix = suffixes[-2] if suffixes[-1:] == [".gz"] and len(suffixes) > 1 else (suffixes or [""])[-1]
     return Head(str(path), raw, data, text, suffix)

@@ -353,7 +353,8 @@ def check_altitude_units(trace: Trace, alt_column: str, alt_unit: str, rate_colu
     if ratio is None or 0.6 <= ratio <= 1.6:
         return
     other = "m" if alt_unit == "ft" else "ft"
-    near_other = ratio > 0 and abs(np.log(ratio * LENGTH_UNITS[alt_unit] / LENGTH_UNITS[other])) < 0.3
+    # metres read as feet make the altitude change 0.3048 times the rate's: ratio = ft/m
+    near_other = ratio > 0 and abs(np.log(ratio * LENGTH_UNITS[other] / LENGTH_UNITS[alt_unit])) < 0.3
     looks = f"; the altitudes look like {other}" if near_other else ""
     raise InputError(
         f"wrong unit: altitude column {alt_column!r} read as {alt_unit} changes {ratio:.2f} "

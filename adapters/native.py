@@ -1,8 +1,9 @@
 """The native ``specmon-trace/1`` CSV written by :meth:`specmon.trace.Trace.to_csv`.
 
 First line ``# specmon-trace/1 {json metadata}``, then the trace's table with floats written
-to 17 significant digits, so that reading restores every value bit for bit (pandas'
-``round_trip`` float parser), and the metadata as the objects they were: ``runway`` a
+to 17 significant digits, so that reading restores every value bit for bit (pandas 3's
+default float parser is round-trip exact; the tests hold it to that), the column dtypes
+as written, and the metadata as the objects they were: ``runway`` a
 :class:`~specmon.runways.Runway`, ``datum`` a :class:`~specmon.trace.Datum`, ``quality``
 :class:`~specmon.trace.Finding` objects.
 
@@ -31,6 +32,8 @@ DESCRIPTION = "specmon's own trace CSV (first line '# specmon-trace/1 {json}'), 
 PREFIX = "# specmon-trace/"
 TELLTALE = f"first line '# {TRACE_FORMAT} {{json}}'"
 BOOLEAN_COLUMNS = (S.ONGROUND,)
+# pandas 3 parses floats round-trip exact by default (and deprecates the option); pandas 2 needs it
+_EXACT_FLOATS = {"float_precision": "round_trip"} if int(pd.__version__.split(".")[0]) < 3 else {}
 
 
 def sniff(head) -> bool:
@@ -44,7 +47,7 @@ def read(path: str) -> Trace:
     if not body.strip():
         raise InputError("no samples: the trace file has no table", source=path, where="line 2")
     try:
-        data = pd.read_csv(io.StringIO(body), float_precision="round_trip", keep_default_na=True)
+        data = pd.read_csv(io.StringIO(body), **_EXACT_FLOATS)
     except pd.errors.ParserError as exc:
         raise InputError(f"not a well-formed trace table: {' '.join(str(exc).split())}", source=path) from None
     if S.TIME not in data:

@@ -56,6 +56,9 @@ def parse_document(data: bytes, path: str) -> tuple[dict, list[Finding]]:
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
+        if text.rstrip().endswith("}"):  # complete but malformed: not something to salvage
+            raise InputError(f"malformed JSON: {exc.msg} (column {exc.colno})", source=path,
+                             where=f"line {exc.lineno}") from None
         doc, n = _salvage(text, exc, path)
         return doc, [Finding("truncated", f"the JSON is cut short (line {exc.lineno}, column {exc.colno}: "
                              f"{exc.msg}); the {n} complete trace entries before it were read")]
@@ -120,7 +123,8 @@ def trace_from_document(doc: dict, path: str, findings: list[Finding]) -> Trace:
         if not isinstance(entry, list) or len(entry) < 6:
             raise InputError(f"not a trace entry (expected an array of at least 6 fields): {str(entry)[:60]}",
                              source=path, where=f"trace entry {i + 1}")
-    rows = pd.DataFrame(entries)
+    width = max(len(e) for e in entries)  # older readsb writes 9 fields, newer 14: pad
+    rows = pd.DataFrame([e + [None] * (width - len(e)) if len(e) < width else e for e in entries])
     lines = np.arange(1, len(rows) + 1, dtype=np.int64)
 
     def field(index: int, name: str, unit: str = "") -> np.ndarray:

@@ -22,6 +22,7 @@ of a TCP feed (:class:`SbsFeed`).
 from __future__ import annotations
 
 import calendar
+import math
 import socket
 import time
 from dataclasses import dataclass
@@ -325,3 +326,79 @@ class SbsFeed:
             for raw in complete:
                 self.stats.lines += 1
                 yield now, raw.decode("ascii", errors="replace").rstrip("\r")
+
+
+# --- messages -> samples (pure state, no I/O) ------------------------------------------------
+
+VELOCITY_MAX_AGE_S = 5.0  # a velocity older than this is not the aircraft's velocity now
+
+
+@dataclass
+class _Aircraft:
+    icao24: str
+    callsign: str | None = None
+    squawk: str | None = None
+    velocity: tuple | None = None  # (t, gs m/s, track deg, vertical rate m/s)
+    altitude: tuple | None = None  # (t, m) from MSG 5/6/7, for positions without one
+    last_t: float = 0.0
+
+
+class SampleAssembler:
+    """SBS messages -> one geodetic sample per position message, as OpenSky's state vectors.
+
+    Position (MSG,2/3) and velocity (MSG,4) arrive in separate messages: a sample takes the
+    latest velocity if it is at most ``VELOCITY_MAX_AGE_S`` old, else its velocity is unknown.
+    Units become SI with the same factors the OpenSky reader uses.  Aircraft not heard for
+    ``forget_after_s`` are forgotten (``forget``), so the state stays bounded.
+    """
+
+    def __init__(self, forget_after_s: float = 300.0):
+        from specmon.units import FPM, FT, KT
+
+        self._ft, self._kt, self._fpm = FT, KT, FPM
+        self.forget_after_s = forget_after_s
+        self.aircraft: dict[str, _Aircraft] = {}
+
+    def add(self, msg: SbsMessage, now: float | None = None) -> tuple[str, dict, dict] | None:
+        """``(icao24, sample, aircraft info)`` when ``msg`` is a position, else None."""
+        from specmon import signals as S
+
+        t = msg.time if msg.time is not None else now
+        if t is None:
+            return None
+        ac = self.aircraft.get(msg.icao24)
+        if ac is None:
+            ac = self.aircraft[msg.icao24] = _Aircraft(msg.icao24)
+        ac.last_t = max(ac.last_t, t)
+        if msg.callsign:
+            ac.callsign = msg.callsign
+        if msg.squawk:
+            ac.squawk = msg.squawk
+        if msg.transmission == 4 and msg.has_velocity:
+            vr = msg.vertical_rate_fpm
+            ac.velocity = (t, msg.groundspeed_kt * self._kt, msg.track_deg,
+                           math.nan if vr is None else vr * self._fpm)
+        if msg.altitude_ft is not None and not msg.has_position:
+            ac.altitude = (t, msg.altitude_ft * self._ft)
+        if not msg.has_position or msg.transmission not in (2, 3):
+            return None
+        alt = msg.altitude_ft * self._ft if msg.altitude_ft is not None else math.nan
+        if math.isnan(alt) and ac.altitude is not None and t - ac.altitude[0] <= VELOCITY_MAX_AGE_S:
+            alt = ac.altitude[1]
+        gs = trk = vr = math.nan
+        if msg.transmission == 2:  # a surface position carries its own movement
+            gs = msg.groundspeed_kt * self._kt if msg.groundspeed_kt is not None else math.nan
+            trk = msg.track_deg if msg.track_deg is not None else math.nan
+        elif ac.velocity is not None and t - ac.velocity[0] <= VELOCITY_MAX_AGE_S:
+            _, gs, trk, vr = ac.velocity
+        onground = msg.onground if msg.onground is not None else (msg.transmission == 2)
+        sample = {S.TIME: t, S.LAT: msg.lat, S.LON: msg.lon, S.ALT: alt, S.GROUNDSPEED: gs, S.TRACK: trk,
+                  S.VERTICAL_RATE: vr, S.ONGROUND: bool(onground)}
+        info = {"icao24": ac.icao24, "callsign": ac.callsign, "squawk": ac.squawk}
+        return ac.icao24, sample, info
+
+    def forget(self, now: float) -> list[str]:
+        gone = [k for k, ac in self.aircraft.items() if now - ac.last_t > self.forget_after_s]
+        for k in gone:
+            del self.aircraft[k]
+        return gone
