@@ -117,10 +117,10 @@ def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runw
     for rw in runways:
         mask, x, y, h = aligned_mask(trace, rw)
         for a, b in _runs(mask, t, MERGE_GAP_S):
-            near = (x[a:b + 1] < 5000) & (x[a:b + 1] > -500)
+            near = (x[a:b + 1] < 8000) & (x[a:b + 1] > -500)
             if b - a < 2 or not near.any():
                 continue
-            if np.nanmin(x[a:b + 1]) > 4000:
+            if np.nanmin(x[a:b + 1]) > 8000:  # still far out where the track ends: not yet on final
                 continue
             score = int(((x[a:b + 1] > 0) & (x[a:b + 1] < 10_000)).sum())
             med_y = float(np.median(np.abs(y[a:b + 1][near])))

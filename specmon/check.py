@@ -66,11 +66,12 @@ def check_trace(trace: Trace, opts: CheckOptions) -> FlightResult:
         try:
             result.approaches.append(_judge_approach(cleaned, seg, len(result.approaches) + 1, runway_source, opts))
         except InputError as exc:  # one approach that cannot be judged does not hide the others
-            skipped.append(exc)
+            skipped.append((seg, exc))
             result.quality.append(Finding("approach", f"approach to {seg.runway.name} not judged: {exc.problem}",
                                           float(cleaned.t[seg.start]), float(cleaned.t[seg.stop]), "warning"))
     if not result.approaches:
-        raise skipped[0]
+        seg, exc = skipped[0]
+        raise InputError(f"approach to {seg.runway.name} not judged: {exc.problem}", exc.source)
     return result
 
 

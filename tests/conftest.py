@@ -6,11 +6,7 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
-SHARED = REPO.parent / "shared"
-OPENSKY = SHARED / "flights" / "opensky"
-FR24 = SHARED / "flights" / "fr24" / "JL516_3376ab31.csv"
-MAVLINK = SHARED / "flights" / "mavlink"
+from datapaths import OPENSKY, SHARED
 
 
 def pytest_collection_modifyitems(config, items):

@@ -164,8 +164,7 @@ def run(args) -> int:
     if many:
         results = _lend_datums(results, files, opts, args.format, mapping, args.sysid)
     if not many and results[0].error:
-        raise InputError(results[0].error.split(": ", 1)[-1] if results[0].error.startswith(files[0])
-                         else results[0].error, files[0] if not results[0].error.startswith(files[0]) else None)
+        raise InputError(results[0].error)  # already one line naming the file
     _write_reports(results, args, opts.spec)
     if not args.quiet:
         from rich.console import Console
