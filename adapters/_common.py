@@ -98,7 +98,9 @@ def read_csv_text(text: str, path: str, skip_lines: int = 0, delimiter: str | No
                          where=f"line {skip_lines + 2}")
     try:
         frame = pd.read_csv(io.StringIO("".join(body)), sep=sep, skip_blank_lines=False,
-                            dtype={c: str for c in ("icao24", "callsign", "squawk", "Callsign")
+                            # text, not numbers ("440185" is an address); object is faster than
+                            # pandas 3's arrow strings for these small tables
+                            dtype={c: object for c in ("icao24", "callsign", "squawk", "Callsign")
                                    if c in header})
     except pd.errors.ParserError as exc:
         raise InputError(f"not a well-formed CSV table: {_parser_message(exc, skip_lines)}",
@@ -209,8 +211,16 @@ _TRUE = {"true", "t", "1", "yes", "y", "ground", "on"}
 _FALSE = {"false", "f", "0", "no", "n", "air", "airborne", "off"}
 
 
-def boolean(values: pd.Series, lines: np.ndarray, column: str, path: str) -> pd.Series:
-    """True/False/1/0/yes/no (any case); missing stays missing (pandas' nullable boolean)."""
+def boolean(values: pd.Series, lines: np.ndarray, column: str, path: str) -> np.ndarray | pd.Series:
+    """True/False/1/0/yes/no (any case): a numpy bool array, or pandas' nullable boolean
+    when some values are missing (missing stays missing)."""
+    if pd.api.types.is_bool_dtype(values.dtype) and not values.isna().any():
+        return values.to_numpy(dtype=bool)
+    out = _boolean(values, lines, column, path)
+    return out.to_numpy(dtype=bool) if not out.isna().any() else out
+
+
+def _boolean(values: pd.Series, lines: np.ndarray, column: str, path: str) -> pd.Series:
     if pd.api.types.is_bool_dtype(values.dtype):
         return values.astype("boolean").reset_index(drop=True)
     if pd.api.types.is_numeric_dtype(values.dtype):
@@ -456,8 +466,8 @@ def traces_from_table(table: Table, path: str, fmt: str, time_column: str,
     traces = []
     for idx in groups:
         part = data.iloc[idx].reset_index(drop=True) if len(groups) > 1 else data
-        if S.ONGROUND in part and not part[S.ONGROUND].isna().any():
-            part[S.ONGROUND] = part[S.ONGROUND].astype(bool)
+        if S.ONGROUND in part and part[S.ONGROUND].dtype != bool and not part[S.ONGROUND].isna().any():
+            part[S.ONGROUND] = part[S.ONGROUND].astype(bool)  # this aircraft's flags are all known
         rows = frame.iloc[idx]
         aircraft = {k: v for k, v in ((k, first_text(rows[c]) if c in rows else None)
                                       for k, c in text.items()) if v is not None}

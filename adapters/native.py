@@ -56,8 +56,7 @@ def read(path: str) -> Trace:
     lines = np.arange(len(data), dtype=np.int64) + 3
     for name in BOOLEAN_COLUMNS:
         if name in data and not pd.api.types.is_bool_dtype(data[name].dtype):
-            values = boolean(data[name], lines, name, path)
-            data[name] = values.astype(bool) if not values.isna().any() else values
+            data[name] = boolean(data[name], lines, name, path)
     data = _restore_dtypes(data, meta.get("dtypes") or {}, path)
     origin = {"source": meta.get("source", ""), "format": meta.get("source_format", "")}
     extra = dict(meta.get("meta") or {})
