@@ -23,10 +23,16 @@ def _pyplot():
     return plt
 
 
-def landing_path_figures(trace: Trace, out_dir: str | Path, verdicts=None, stem: str = "landing",
-                         spec_values: dict | None = None) -> list[Path]:
-    """Write ``{stem}-vertical.png`` and ``{stem}-horizontal.png``; return their paths."""
+def landing_path_figures(trace: Trace | list[Trace], out_dir: str | Path, stem: str = "landing",
+                         spec_values: dict | None = None, labels: list[str] | None = None) -> list[Path]:
+    """Write ``{stem}-vertical.png`` and ``{stem}-horizontal.png``; return their paths.
+
+    Several traces (the same scenario from different initial deviations, as the paper's
+    figures) are drawn over each other; the first one sets the runway and the window.
+    """
     plt = _pyplot()
+    traces = list(trace) if isinstance(trace, (list, tuple)) else [trace]
+    trace = traces[0]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     v = dict(alpha=3.0, alpha_h=0.7, d=304.8, t=304.8, beta=2.0, d_r=3048.0) | dict(spec_values or {})
@@ -34,11 +40,11 @@ def landing_path_figures(trace: Trace, out_dir: str | Path, verdicts=None, stem:
     path = Glidepath(tch_m=float(sc.get("tch_m", trace.runway.tch_m if trace.runway else 6.096)),
                      gamma_deg=float(sc.get("gamma_deg", 3.0)))
     x0 = float(trace.meta.get("window_from_x", 800.0))
-    x, y, h = trace[S.X], trace[S.Y], trace[S.H]
-    xs = np.linspace(max(x.max(), x0), min(x.min(), 0.0), 200)
+    x_all = np.concatenate([t[S.X] for t in traces])
+    xs = np.linspace(max(x_all.max(), x0), min(x_all.min(), 0.0), 200)
     tan = lambda deg: np.tan(np.radians(deg))  # noqa: E731
     label = f"{trace.aircraft.get('type', 'sim')} · {trace.runway.name if trace.runway else ''}"
-    est = trace.has("est_x", "est_h") and not (np.array_equal(trace["est_x"], trace["true_x"])
+    est = len(traces) == 1 and trace.has("est_x", "est_h") and not (np.array_equal(trace["est_x"], trace["true_x"])
                                                 and np.array_equal(trace["est_h"], trace["true_h"])
                                                 and np.array_equal(trace["est_y"], trace["true_y"]))
     files = []
@@ -48,7 +54,7 @@ def landing_path_figures(trace: Trace, out_dir: str | Path, verdicts=None, stem:
     ax.fill_between(xs, (xs + v["d"] - v["t"]) * tan(v["alpha"] - v["alpha_h"]),
                     (xs + v["d"] + v["t"]) * tan(v["alpha"] + v["alpha_h"]), color="tab:green", alpha=0.12,
                     label="Φ5 envelope")
-    ax.plot(x, h, color="tab:blue", lw=1.5, label="aircraft (truth)")
+    _paths(ax, traces, S.H, labels)
     if est:
         ax.plot(trace["est_x"], trace["est_h"], ".", color="tab:orange", ms=2, label="seen by the controllers")
     ax.axvline(x0, color="grey", lw=0.8, ls=":")
@@ -68,10 +74,10 @@ def landing_path_figures(trace: Trace, out_dir: str | Path, verdicts=None, stem:
     ax.axhline(0.0, color="k", ls="--", lw=1, label="centreline")
     cone = (xs + v["d_r"]) * tan(v["beta"])
     ax.fill_between(xs, -cone, cone, color="tab:green", alpha=0.12, label="Φ4 envelope")
-    ax.plot(x, y, color="tab:blue", lw=1.5, label="aircraft (truth)")
+    _paths(ax, traces, S.Y, labels)
     if est:
         ax.plot(trace["est_x"], trace["est_y"], ".", color="tab:orange", ms=2, label="seen by the controllers")
-    span = max(float(np.nanmax(np.abs(y))) * 1.5, 5.0)
+    span = max(max(float(np.nanmax(np.abs(t[S.Y]))) for t in traces) * 1.5, 5.0)
     ax.set_ylim(-span, span)
     ax.axvline(x0, color="grey", lw=0.8, ls=":")
     ax.set_xlabel("x, distance before the threshold (m)")
@@ -85,3 +91,12 @@ def landing_path_figures(trace: Trace, out_dir: str | Path, verdicts=None, stem:
     fig.savefig(files[-1], dpi=120)
     plt.close(fig)
     return files
+
+
+def _paths(ax, traces: list[Trace], signal: str, labels: list[str] | None) -> None:
+    if len(traces) == 1:
+        ax.plot(traces[0][S.X], traces[0][signal], color="tab:blue", lw=1.5, label="aircraft (truth)")
+        return
+    for i, tr in enumerate(traces):
+        label = labels[i] if labels else ("aircraft (truth)" if i == 0 else None)
+        ax.plot(tr[S.X], tr[signal], lw=1.0, alpha=0.8, label=label)

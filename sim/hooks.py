@@ -56,32 +56,48 @@ def stop_reason(value: Any, hook: Callable) -> str | None:
 
 
 class MonitorHook:
-    """Feeds an online monitor (``specmon.online.OnlineMonitor``) inside the window.
+    """Feeds an online monitor (:class:`specmon.online.OnlineMonitor`) inside the window.
 
     ``monitor.update(dict)`` receives the truth under the signal names of
-    :mod:`specmon.signals` for every sample with x < x0; its return value (robustness
-    intervals and verdicts) is kept as :attr:`last`.  With ``stop_on_violation`` the run
-    stops as soon as ``is_violated(last)`` says the specification is violated.
+    :mod:`specmon.signals` for every sample with x < x0; its answer (robustness intervals
+    and verdicts, an ``OnlineStatus``) is kept as :attr:`last`.  With ``stop_on_violation``
+    the run stops as soon as the monitor's verdict on ``spec_id`` (Φ by default) is
+    violated.  At the end of the run ``monitor.finish(open_end)`` gives the final verdicts
+    (:attr:`verdicts`), open when the run stopped before h <= h_f.
     """
 
     name = "monitor"
 
-    def __init__(self, monitor, stop_on_violation: bool = False,
+    def __init__(self, monitor, stop_on_violation: bool = False, spec_id: str = "phi",
                  is_violated: Callable[[Any], bool] | None = None):
         self.monitor = monitor
         self.stop_on_violation = stop_on_violation
-        self.is_violated = is_violated or _violated
+        self.spec_id = spec_id
+        self.is_violated = is_violated or self._violated
         self.last: Any = None
         self.fed = 0
+        self.verdicts = None
+        self.decided: list = []  # the monitor's Change records, in the order they came
+
+    def _violated(self, output: Any) -> bool:
+        if hasattr(output, "status") and callable(output.status):
+            return output.status(self.spec_id) == "violated"
+        return _violated(output)
 
     def __call__(self, sample: Sample):
         if not sample.in_window:
             return None
         self.last = self.monitor.update(sample.signals())
         self.fed += 1
+        self.decided.extend(getattr(self.last, "changes", ()) or ())
         if self.stop_on_violation and self.is_violated(self.last):
             return "violated"
         return None
+
+    def finish(self, result) -> None:
+        finish = getattr(self.monitor, "finish", None)
+        if callable(finish) and self.fed:
+            self.verdicts = finish(open_end=result.stop_reason not in ("h<=h_f", "touchdown"))
 
 
 def _violated(output: Any) -> bool:

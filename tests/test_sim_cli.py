@@ -60,3 +60,25 @@ def test_short_run_writes_trace_and_figures(tmp_path, capsys):
     assert (tmp_path / "fig" / "landing-vertical.png").stat().st_size > 10_000
     assert (tmp_path / "fig" / "landing-horizontal.png").stat().st_size > 10_000
     assert "stop: timeout" in text
+
+
+def test_through_specmon_main_bad_input_is_exit_2_with_one_line(capsys):
+    from specmon.cli import main
+
+    rc = main(["sim", "--noise", "altitude=3"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and "unknown state 'altitude'" in err
+
+
+def test_through_specmon_main_a_violation_is_exit_1(capsys, tmp_path):
+    from specmon.cli import main
+
+    rc = main(["sim", "--x-far", "850", "--noise", "y=20", "--seed", "1",
+               "--json", str(tmp_path / "r.json"), "--junit", str(tmp_path / "r.xml")])
+    out = capsys.readouterr().out
+    assert rc == 1 and "violated" in out
+    import json
+
+    report = json.loads((tmp_path / "r.json").read_text())
+    assert "violated" in json.dumps(report)
+    assert (tmp_path / "r.xml").read_text().count("<failure") >= 1

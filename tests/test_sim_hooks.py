@@ -85,3 +85,36 @@ def test_monitor_hook_feeds_the_window_and_stops_on_violation(sim):
     assert all(s["x"] < 800.0 for s in mon.seen)  # the window only
     assert hook.fed == len(mon.seen) > 0 and mon.seen[-1]["h"] < 40.0 <= mon.seen[-2]["h"]
     assert r.trace[S.X][0] > 800.0  # the trace still holds the whole run
+
+
+def test_the_online_monitor_as_a_hook_agrees_with_the_offline_check(sim):
+    online = pytest.importorskip("specmon.online")
+    from sim.judge import judge, vso_of
+    from specmon.spec import load_spec
+
+    spec = load_spec("paper")
+    values = spec.values({"V_so": vso_of("c310")})
+    hook = MonitorHook(online.OnlineMonitor(spec, values))
+    r = sim.run(Scenario(x_far=850.0), hooks=[hook])
+    assert r.stop_reason == "h<=h_f"
+    offline = judge(r.trace)
+    assert [(v.id, v.status) for v in hook.verdicts] == [(v.id, v.status) for v in offline]
+    for a, b in zip(hook.verdicts, offline):
+        assert a.robustness == pytest.approx(b.robustness, abs=1e-9)
+    assert hook.last.status("phi") == "satisfied"
+
+
+def test_the_online_monitor_stops_a_violating_run_early(sim):
+    online = pytest.importorskip("specmon.online")
+    from sim.judge import vso_of
+    from sim.noise import Bound, NoisySource
+    from specmon.spec import load_spec
+
+    spec = load_spec("paper")
+    hook = MonitorHook(online.OnlineMonitor(spec, spec.values({"V_so": vso_of("c310")})),
+                       stop_on_violation=True)
+    r = sim.run(Scenario(x_far=850.0), source=NoisySource({"y": Bound(20.0)}), hooks=[hook])
+    assert r.stop_reason == "hook:violated"
+    assert r.trace["h"][-1] > 10.0  # stopped well before the end of the approach
+    assert hook.verdicts[0].status == "violated"
+    assert any(c.status == "violated" for c in hook.decided)

@@ -143,7 +143,7 @@ def run(args) -> int:
     if args.figures:
         from sim.figures import landing_path_figures
 
-        for path in landing_path_figures(trace, args.figures, verdicts=verdicts):
+        for path in landing_path_figures(trace, args.figures, spec_values=values):
             print(f"figure: {path}")
     _reports(flight, spec, args)
     return 1 if any(v.status == "violated" for v in verdicts) else 0
