@@ -18,6 +18,8 @@ the trace is shifted to POSIX seconds; otherwise it stays in seconds since boot 
 from __future__ import annotations
 
 import os
+import tempfile
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -29,6 +31,9 @@ from specmon.trace import Finding, Trace
 from . import _logs
 
 MAGIC = b"ULog\x01\x12\x35"
+SYNC_MAGIC = b"\x2f\x73\x13\x20\x25\x0c\xbb\x12"
+_MESSAGE_TYPES = frozenset(b"BFIMPQARDLCSO")  # the ULog message types of the format spec
+_DATA = ord("D")
 POSITION_TOPICS = ("vehicle_global_position", "vehicle_gps_position", "sensor_gps")
 AIRSPEED_TOPICS = ("airspeed_validated", "airspeed")
 TOPICS = [*POSITION_TOPICS, "vehicle_attitude", "vehicle_angular_velocity", "vehicle_local_position",
@@ -53,21 +58,100 @@ def read(path, **_options) -> list[Trace]:
         raise InputError("not a ULog file (no 'ULog' header)", source, "byte 0")
     from pyulog import ULog
 
-    with _logs.quiet():
-        try:
-            log = ULog(source, message_name_filter_list=TOPICS)
-        except Exception as exc:  # pyulog raises ULogException, struct.error, IndexError...
-            raise InputError(f"pyulog cannot read it: {type(exc).__name__}: {exc}", source) from None
+    with open(source, "rb") as fh:
+        data = fh.read()
+    walk = _walk(data)
+    read_from, tmp = source, None
+    if walk.bad:
+        # pyulog gives up at some damage (random bytes that look like a huge message); hand it
+        # the file without the damaged stretches, cut at message boundaries, so that it still
+        # parses everything after them
+        fd, tmp = tempfile.mkstemp(suffix=".ulg")
+        with os.fdopen(fd, "wb") as fh:
+            pos = 0
+            for st in walk.bad:
+                fh.write(data[pos:st.start])
+                pos = st.end
+            fh.write(data[pos:])
+        read_from = tmp
+    try:
+        with _logs.quiet():
+            try:
+                log = ULog(read_from, message_name_filter_list=TOPICS)
+            except Exception as exc:  # pyulog raises ULogException, struct.error, IndexError...
+                raise InputError(f"pyulog cannot read it: {type(exc).__name__}: {exc}", source) from None
+    finally:
+        if tmp:
+            os.unlink(tmp)
     topics = {d.name: d.data for d in log.data_list if d.multi_id == 0}
-    quality = _file_findings(log)
+    quality = _file_findings(log, walk, len(data))
     return [_trace(topics, log, quality, source)]
 
 
-def _file_findings(log) -> list[Finding]:
+@dataclass
+class _Walk:
+    bad: list[_logs.Stretch] = field(default_factory=list)
+    around: list[tuple[float | None, float | None]] = field(default_factory=list)  # times, s since boot
+    cut: int | None = None
+    last_time: float | None = None
+
+
+def _walk(data: bytes) -> _Walk:
+    """Follow the message framing (uint16 size, uint8 type) from the header to the end.
+
+    A byte that cannot start a message begins a damaged stretch, which ends where the next
+    sync message begins (PX4 writes one every so often for this); a message that runs past
+    the end of the file means a truncated log.
+    """
+    out = _Walk()
+    n, ofs = len(data), 16
+    last_t: float | None = None
+    while ofs < n:
+        if ofs + 3 > n:
+            out.cut = ofs
+            break
+        size = data[ofs] | (data[ofs + 1] << 8)
+        kind = data[ofs + 2]
+        if kind not in _MESSAGE_TYPES or (kind == _DATA and size < 10):
+            sync = data.find(SYNC_MAGIC, ofs + 1)
+            resume = sync - 3 if sync >= 3 else n
+            out.bad.append(_logs.Stretch(ofs, resume))
+            out.around.append((last_t, _data_time(data, resume, n)))
+            ofs = resume
+            continue
+        if ofs + 3 + size > n:
+            out.cut = ofs
+            break
+        if kind == _DATA:
+            last_t = int.from_bytes(data[ofs + 5:ofs + 13], "little") * 1e-6
+        ofs += 3 + size
+    out.last_time = last_t
+    return out
+
+
+def _data_time(data: bytes, ofs: int, n: int) -> float | None:
+    """Time of the first data message at or after ``ofs`` (framing assumed sound there)."""
+    for _ in range(64):
+        if ofs + 13 > n:
+            return None
+        size, kind = data[ofs] | (data[ofs + 1] << 8), data[ofs + 2]
+        if kind == _DATA:
+            return int.from_bytes(data[ofs + 5:ofs + 13], "little") * 1e-6
+        ofs += 3 + size
+    return None
+
+
+def _file_findings(log, walk: _Walk, size: int) -> list[Finding]:
     out = []
-    if log.file_corruption:
+    for st, (t0, t1) in zip(walk.bad, walk.around):
+        out.append(Finding("corrupt", f"corrupted bytes {st.start}-{st.end - 1}: {st.size} bytes that are "
+                                      "not ULog messages skipped (read again from the next sync message)",
+                           t0, t1, "warning"))
+    if log.file_corruption and not walk.bad:
         out.append(Finding("corrupt", "pyulog found corrupted data in the log and resynchronised; "
                                       "messages in the damaged part are lost", severity="warning"))
+    if walk.cut is not None:
+        out.append(_logs.truncation_finding(walk.cut, size, "ULog message", walk.last_time))
     drops = log.dropouts
     if drops:
         total = sum(d.duration for d in drops)
@@ -147,9 +231,10 @@ def _trace(topics: dict, log, quality: list[Finding], source: str) -> Trace:
 
     offset, basis = _utc_offset(gnss)
     d[S.TIME] = d[S.TIME] + offset
-    for i, f in enumerate(quality):
-        if f.kind == "dropout" and offset:
-            quality[i] = Finding(f.kind, f.message, f.t_start + offset, f.t_end + offset, f.severity)
+    for i, f in enumerate(quality):  # file findings are dated in boot time, like the samples
+        if offset and f.kind in ("dropout", "corrupt", "truncated"):
+            quality[i] = Finding(f.kind, f.message, None if f.t_start is None else f.t_start + offset,
+                                 None if f.t_end is None else f.t_end + offset, f.severity)
     d, dropped = _logs.clean_positions(d)
     quality.extend(dropped)
     if len(d) == 0:
