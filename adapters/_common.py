@@ -329,15 +329,25 @@ SPEED_UNITS = {"m/s": 1.0, "kt": 1852.0 / 3600.0, "km/h": 1000.0 / 3600.0, "mph"
                "ft/s": 0.3048}
 
 
+MAX_GROUNDSPEED = 350.0  # m/s (680 kt): beyond any airliner's ground speed, even at cruise
+
+
 def check_speed_units(trace: Trace, column: str, unit: str, path: str) -> None:
     """Ground speed that disagrees with the distance between positions by more than ±40 %
     cannot be in ``unit``; name the unit it matches."""
     d = trace.data
     if S.GROUNDSPEED not in d:
         return
-    ratio = speed_ratio(d[S.TIME].to_numpy(float), d[S.LAT].to_numpy(float),
-                        d[S.LON].to_numpy(float), d[S.GROUNDSPEED].to_numpy(float, na_value=np.nan))
-    if ratio is None or 0.7 <= ratio <= 1.4:
+    speed = d[S.GROUNDSPEED].to_numpy(float, na_value=np.nan)
+    ratio = speed_ratio(d[S.TIME].to_numpy(float), d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float), speed)
+    if ratio is None:  # too few moving positions to compare: at least the values must be plausible
+        finite = speed[np.isfinite(speed)]
+        if finite.size and np.median(finite) > MAX_GROUNDSPEED:
+            raise InputError(f"wrong unit: column {column!r} read as {unit} gives a median ground speed of "
+                             f"{np.median(finite):.0f} m/s, more than any aircraft on approach flies",
+                             source=path, where=f"column {column!r}")
+        return
+    if 0.7 <= ratio <= 1.4:
         return
     true_factor = SPEED_UNITS[unit] / ratio
     guess = min(SPEED_UNITS, key=lambda u: abs(np.log(SPEED_UNITS[u] / true_factor)))

@@ -57,7 +57,9 @@ def convention(columns) -> str | None:
 
 def sniff(head) -> bool:
     if head.raw.startswith(PARQUET_MAGIC):
-        return _parquet_convention(head.path) is not None
+        # a Parquet file whose footer cannot be read (cut short) is still claimed, so that
+        # reading says what is wrong with it instead of "not a recognised flight file"
+        return _parquet_convention(head.path) not in (None, "")
     if head.text is None:
         return False
     return convention(_header_fields(head.first_line)) is not None
@@ -72,9 +74,10 @@ def _parquet_convention(path: str) -> str | None:
     import pyarrow.parquet as pq
 
     try:
-        return convention(pq.read_schema(path).names)
-    except Exception:  # a damaged footer: not sniffable as Parquet; read() says why
-        return None
+        names = pq.read_schema(path).names
+    except Exception:  # pyarrow raises several types for a damaged footer; read() says why
+        return "unreadable"
+    return convention(names)
 
 
 def read(path: str) -> list[Trace]:

@@ -190,3 +190,25 @@ def test_the_registry_takes_a_new_format_in_one_line(tmp_path):
     finally:
         adapters._REGISTRY.pop("demo")
         adapters.FORMATS.pop("demo")
+
+
+def test_a_parquet_file_cut_short(tmp_path):
+    import pandas as pd
+
+    path = tmp_path / "flight.parquet"
+    pd.read_csv(AFR26TR).to_parquet(path)
+    data = path.read_bytes()
+    cut = write(tmp_path, data[: len(data) // 2], name="cut.parquet")
+    assert adapters.detect_format(cut) == "opensky"
+    assert "unreadable Parquet" in error_of(cut).problem
+
+
+def test_speeds_no_aircraft_flies_without_positions_to_compare(tmp_path):
+    # all positions stale (one point repeated): the position check cannot decide, the range can
+    rows = []
+    for r in ROWS[:30]:
+        f = r.split(",")
+        f[3], f[4], f[6] = "48.9753112793", "2.2466336764", str(float(f[6]) * 3.6 * 1.852)  # "km/h * 1.852"
+        rows.append(",".join(f))
+    err = error_of(write(tmp_path, "\n".join([HEADER, *rows]) + "\n"))
+    assert "groundspeed" in err.problem and "more than any aircraft" in err.problem

@@ -155,3 +155,11 @@ def test_sniff_needs_the_telltale_columns():
     assert opensky.convention(["timestamp", "latitude", "longitude", "altitude", "x"]) == "traffic"
     assert opensky.convention(["time", "lat", "lon", "baroaltitude"]) == "history"
     assert opensky.convention(["time", "lat", "lon", "alt"]) is None
+
+
+def test_bundled_flights_are_unchanged_copies_of_the_shared_originals():
+    bundled = sorted((ROOT / "flights").glob("*.csv"))
+    assert len(bundled) >= 3 and (ROOT / "flights" / "AFR26TR_20211007.csv") in bundled
+    for path in bundled:
+        assert path.read_bytes() == (OPENSKY / path.name).read_bytes()
+        assert path.name in (ROOT / "flights" / "README.md").read_text()
