@@ -45,7 +45,7 @@ from typing import Callable
 from specmon.errors import InputError
 from specmon.trace import Trace
 
-from . import fr24, generic, native, opensky, readsb
+from . import dataflash, fr24, generic, mavlink_log, native, opensky, readsb, ulog
 from ._common import GZIP_MAGIC
 
 HEAD_BYTES = 65536
@@ -115,6 +115,10 @@ register("fr24", fr24.sniff, fr24.read, fr24.DESCRIPTION, fr24.TELLTALE)
 register("opensky", opensky.sniff, opensky.read, opensky.DESCRIPTION, opensky.TELLTALE)
 register("generic", generic.sniff, generic.read, generic.DESCRIPTION, generic.TELLTALE,
          needs_mapping=True)
+register("tlog", mavlink_log.sniff, mavlink_log.read, "MAVLink telemetry log (.tlog, QGroundControl/MAVProxy)", "8-byte µs timestamps before MAVLink v1/v2 frames (0xFE/0xFD)")
+register("bin", dataflash.sniff_bin, dataflash.read_bin, "ArduPilot DataFlash binary log (.bin)", "0xA3 0x95 header and an FMT record")
+register("log", dataflash.sniff_log, dataflash.read_log, "ArduPilot DataFlash text log (.log)", "a first line 'FMT, 128, 89, FMT, ...'")
+register("ulg", ulog.sniff, ulog.read, "PX4 ULog (.ulg)", "'ULog' magic header")
 
 
 # --- detection ---------------------------------------------------------------------------------
