@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,10 +58,6 @@ def decode_text(data: bytes, path: str) -> str:
         raise InputError(f"not UTF-8 text (byte {exc.start})", source=path, where=f"line {line}") from None
 
 
-def read_text(path: str) -> str:
-    return decode_text(read_bytes(path), path)
-
-
 # --- CSV tables ------------------------------------------------------------------------------
 @dataclass
 class Table:
@@ -103,8 +100,9 @@ def read_csv_text(text: str, path: str, skip_lines: int = 0, delimiter: str | No
                             dtype={c: object for c in ("icao24", "callsign", "squawk", "Callsign")
                                    if c in header})
     except pd.errors.ParserError as exc:
-        raise InputError(f"not a well-formed CSV table: {_parser_message(exc, skip_lines)}",
-                         source=path) from None
+        problem, line = _parser_message(exc, skip_lines)
+        raise InputError(f"not a well-formed CSV table: {problem}", source=path,
+                         where=f"line {line}" if line else None) from None
     except UnicodeDecodeError as exc:  # pragma: no cover - text is already decoded
         raise InputError(f"not text: {exc}", source=path) from None
     lines = np.arange(len(frame), dtype=np.int64) + skip_lines + 2
@@ -131,9 +129,14 @@ def _is_cut(line: str, n_fields: int, sep: str) -> bool:
     return 0 < len(row) < n_fields
 
 
-def _parser_message(exc: Exception, skip_lines: int) -> str:
-    text = " ".join(str(exc).split())
-    return text.replace("Error tokenizing data. C error: ", "")
+def _parser_message(exc: Exception, skip_lines: int) -> tuple[str, int | None]:
+    """pandas' tokenizer message without its prefix, and the file line it names."""
+    text = " ".join(str(exc).split()).replace("Error tokenizing data. C error: ", "")
+    match = re.search(r"\bline (\d+)", text)
+    if not match:
+        return text, None
+    line = int(match.group(1)) + skip_lines
+    return re.sub(r" in line \d+", "", text), line
 
 
 def require_columns(table: Table, names: list[str], path: str, what: str) -> None:
@@ -187,7 +190,7 @@ def posix_time(values: pd.Series, lines: np.ndarray, column: str, path: str) -> 
     return _stamps_to_seconds(stamps)
 
 
-_NUMBER = __import__("re").compile(r"[-+]?\d+(\.\d*)?([eE][-+]?\d+)?")
+_NUMBER = re.compile(r"[-+]?\d+(\.\d*)?([eE][-+]?\d+)?")
 
 
 def _stamps_to_seconds(stamps: pd.Series) -> np.ndarray:
@@ -445,9 +448,6 @@ class Column:
     factor: float = 1.0
 
 
-AIRCRAFT_KEYS = ("callsign", "icao24", "registration", "type")
-
-
 def traces_from_table(table: Table, path: str, fmt: str, time_column: str,
                       signals: dict[str, Column], text: dict[str, str],
                       alt_datum: str = "pressure", meta: dict | None = None,
@@ -483,9 +483,9 @@ def traces_from_table(table: Table, path: str, fmt: str, time_column: str,
                                       for k, c in text.items()) if v is not None}
         trace = Trace(part, source=path, format=fmt, aircraft=aircraft, alt_datum=alt_datum,
                       meta=dict(meta or {}))
-        for name in (S.GROUNDSPEED,):
-            if name in signals and signals[name].unit in SPEED_UNITS:
-                check_speed_units(trace, signals[name].name, signals[name].unit, path)
+        speed = signals.get(S.GROUNDSPEED)
+        if speed and speed.unit in SPEED_UNITS:
+            check_speed_units(trace, speed.name, speed.unit, path)
         if S.ALT in signals and S.VERTICAL_RATE in signals and signals[S.ALT].unit in LENGTH_UNITS:
             check_altitude_units(trace, signals[S.ALT].name, signals[S.ALT].unit,
                                  signals[S.VERTICAL_RATE].name, path)

@@ -8,7 +8,7 @@ Command line (``--columns``)::
 groundspeed, track, vertical_rate, onground, airspeed, and the aircraft's callsign, icao24,
 registration, type (text columns; several icao24 give one Trace each).  Options:
 ``alt_datum=pressure|geometric|msl`` (what ``alt`` is; default pressure) and
-``delimiter=;`` (default: sniffed from the header).  Units are required where a signal
+``delimiter=;`` (or ``tab``; default: sniffed from the header).  Units are required where a signal
 has a choice (alt, alt_geometric: ft or m; speeds: kt, m/s, km/h, mph; vertical_rate:
 ft/min (fpm), m/s; time: iso, s, ms, us, or auto); lat, lon and track are degrees.
 
@@ -35,7 +35,7 @@ from specmon.errors import InputError
 from specmon.trace import Trace
 from specmon.units import FPM, FT, KT
 
-from ._common import Column, decode_text, read_bytes, read_csv_text, require_columns, traces_from_table
+from ._common import Column, decode_text, numeric, read_bytes, read_csv_text, require_columns, traces_from_table
 
 DESCRIPTION = "any CSV, with a column mapping (--columns time=COL,lat=COL,lon=COL,alt=COL:ft,... or a TOML file)"
 TELLTALE = "any CSV with --columns time=COL,lat=COL,lon=COL,alt=COL:ft"
@@ -134,23 +134,23 @@ def _column(key: str, value: str, source: str) -> tuple[str, str]:
 # --- reading -------------------------------------------------------------------------------------
 def read(path: str, mapping: dict[str, str]) -> list[Trace]:
     mapping = validate_mapping({k.lower(): str(v) for k, v in mapping.items()}, "--columns")
-    table = read_csv_text(decode_text(read_bytes(path), path), path, delimiter=mapping.get("delimiter"))
+    delimiter = {"tab": "\t", "\\t": "\t"}.get(mapping.get("delimiter", ""), mapping.get("delimiter"))
+    table = read_csv_text(decode_text(read_bytes(path), path), path, delimiter=delimiter)
     signals: dict[str, Column] = {}
     time_column, time_unit = _column(S.TIME, mapping[S.TIME], "--columns")
     for key in SIGNALS:
         if key == S.TIME or key not in mapping:
             continue
         column, unit = _column(key, mapping[key], "--columns")
-        factor = {**LENGTH, **SPEED, **RATE, **ANGLE}.get(unit, 1.0)
-        if key == S.VERTICAL_RATE:
-            factor = RATE[unit]
+        units = SIGNALS[key][0]
+        factor = units[unit] if isinstance(units, dict) else 1.0
         signals[key] = Column(column, _canonical(unit), factor)
     text = {k: mapping[k] for k in TEXT if k in mapping}
     require_columns(table, [time_column, *(c.name for c in signals.values()), *text.values()], path,
                     "the column mapping")
     if time_unit in ("s", "ms", "us"):
-        scale = {"s": 1.0, "ms": 1e-3, "us": 1e-6}[time_unit]
-        table.frame[time_column] = _scaled_time(table, time_column, scale, path)
+        per_second = {"s": 1.0, "ms": 1e3, "us": 1e6}[time_unit]  # divide: correctly rounded
+        table.frame[time_column] = _seconds(table, time_column, per_second, path)
     return traces_from_table(table, path, "generic", time_column, signals, text,
                              alt_datum=mapping.get("alt_datum", "pressure"),
                              meta={"mapping": dict(mapping)}, split_column="icao24")
@@ -160,9 +160,7 @@ def _canonical(unit: str) -> str:
     return {"kts": "kt", "kn": "kt", "mps": "m/s", "kmh": "km/h", "fpm": "ft/min"}.get(unit, unit)
 
 
-def _scaled_time(table, column: str, scale: float, path: str):
-    from ._common import numeric
-
-    seconds = numeric(table.frame[column], table.lines, f"column {column!r}", path, "POSIX time") * scale
-    # keep it numeric: posix_time() then takes it as seconds (already scaled; no ms guess)
-    return np.round(seconds, 9) if scale != 1.0 else seconds
+def _seconds(table, column: str, per_second: float, path: str) -> np.ndarray:
+    """POSIX time in the unit the mapping names, as seconds (posix_time() then takes them
+    as they are: seconds since 1970 are far below its millisecond guess)."""
+    return numeric(table.frame[column], table.lines, f"column {column!r}", path, "POSIX time") / per_second

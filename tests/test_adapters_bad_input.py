@@ -212,3 +212,10 @@ def test_speeds_no_aircraft_flies_without_positions_to_compare(tmp_path):
         rows.append(",".join(f))
     err = error_of(write(tmp_path, "\n".join([HEADER, *rows]) + "\n"))
     assert "groundspeed" in err.problem and "more than any aircraft" in err.problem
+
+
+def test_a_row_with_too_many_fields_names_its_line(tmp_path):
+    rows = list(ROWS[:40])
+    rows[20] += ",extra"
+    err = error_of(write(tmp_path, "\n".join([HEADER, *rows]) + "\n"))
+    assert err.where == "line 22" and "Expected 11 fields" in err.problem
