@@ -19,7 +19,7 @@ from pathlib import Path
 
 from specmon.errors import InputError
 from specmon.runways import Runway
-from specmon.units import FT, KT
+from specmon.units import FT
 
 from .seam import AircraftState
 
@@ -255,4 +255,4 @@ def _count_engines(fdm) -> int:
 
 
 __all__ = ["Airframe", "Configuration", "Trim", "TrimError", "Wind", "TURBULENCE",
-           "available_aircraft", "quiet_stdio", "KT"]
+           "available_aircraft", "quiet_stdio"]

@@ -33,8 +33,7 @@ What was changed for the c310 (and why):
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from .airframe import Trim
 from .glideslope import Glidepath
@@ -169,7 +168,7 @@ class Autoland:
                           thrust_max_n=lon.thrust_max_n, trim_rudder=trim.rudder,
                           trim_aileron=trim.aileron, trim_elevator=trim.elevator)
         if use_trim_thrust:
-            lon = _replace(lon, k_t=cmap.thrust_of_throttle(trim.throttle))
+            lon = replace(lon, k_t=cmap.thrust_of_throttle(trim.throttle))
         return cls(path=path, lateral=lat, longitudinal=lon, cmap=cmap)
 
     def step(self, s: AircraftState, dt: float) -> Commands:
@@ -209,10 +208,4 @@ class Autoland:
         )
 
 
-def _replace(gains, **changes):
-    from dataclasses import replace
-
-    return replace(gains, **changes)
-
-
-__all__ = ["Autoland", "Commands", "CommandMap", "LateralGains", "LongitudinalGains", "clip", "math"]
+__all__ = ["Autoland", "Commands", "CommandMap", "LateralGains", "LongitudinalGains", "clip"]

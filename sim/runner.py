@@ -11,12 +11,11 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass, field
-from typing import Callable, Iterable, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import pandas as pd
 
-from specmon import frame
 from specmon import signals as S
 from specmon.runways import Runway, RunwayDatabase
 from specmon.trace import Datum, Trace
@@ -241,4 +240,4 @@ def build_trace(rows: list[list[float]], scenario: Scenario, runway: Runway, sou
 
 
 __all__ = ["Scenario", "RunResult", "Simulator", "run_approach", "build_trace", "COLUMNS",
-           "resolve_runway", "frame"]
+           "resolve_runway"]

@@ -7,7 +7,7 @@ tolerable bound is the largest bound of the grid below the first one where some 
 violates Φ.  This is random sampling, not Breach's optimisation: the bounds found are upper
 estimates of what an optimiser would tolerate.  The real campaign machinery is sim/falsify.
 
-    python -m sim.table2 [--samples 5] [--hold 1.0] [--mode piecewise] [--states y,phi]
+    python -m sim.table2 [--samples 5] [--hold 1.0] [--mode piecewise] [--corners] [--states y,phi]
 """
 
 from __future__ import annotations
@@ -57,25 +57,32 @@ class Finding:
         return f"±{value * 100:g} %{UNITS[self.state]}" if self.state in RELATIVE else f"±{value:g} {UNITS[self.state]}"
 
 
-def fly(sim: Simulator, state: str, bound: float, seed: int, mode: str, hold: float) -> list[str]:
-    """The specifications violated by one noisy run."""
+def fly(sim: Simulator, state: str, bound: float, seed: int, mode: str, hold: float,
+        level: float | None = None) -> list[str]:
+    """The specifications violated by one noisy run (``level``: a constant level in [−1, 1]
+    instead of random draws)."""
     from .judge import judge
 
-    source = NoisySource({state: Bound(bound, state in RELATIVE)}, mode=mode, hold_s=hold)
+    levels = None if level is None else {state: [level]}
+    source = NoisySource({state: Bound(bound, state in RELATIVE)}, mode=mode, hold_s=hold, levels=levels)
     r = sim.run(Scenario(seed=seed), source=source, keep_samples=False)
     return [v.id for v in judge(r.trace) if v.status == "violated"]
 
 
 def tolerable_bound(state: str, grid=None, samples: int = 5, mode: str = "piecewise",
-                    hold: float = 1.0, sim: Simulator | None = None) -> Finding:
+                    hold: float = 1.0, sim: Simulator | None = None, corners: bool = False) -> Finding:
+    """With ``corners`` the first two of the ``samples`` sequences are the constant
+    extremes +b and −b (the corners an optimiser such as Breach's finds first for a
+    biased state), the others random."""
     sim = sim or Simulator()
     t0 = time.perf_counter()
     last_ok, runs = None, 0
     for bound in grid or GRIDS[state]:
         failed: set[str] = set()
-        for seed in range(samples):
+        for k in range(samples):
             runs += 1
-            failed |= set(fly(sim, state, bound, seed, mode, hold))
+            level = (1.0, -1.0)[k] if corners and k < 2 else None
+            failed |= set(fly(sim, state, bound, k, mode, hold, level))
             if "phi" in failed:
                 break
         if "phi" in failed:
@@ -91,14 +98,18 @@ def main(argv=None) -> int:
     ap.add_argument("--hold", type=float, default=1.0)
     ap.add_argument("--mode", choices=("piecewise", "sampled"), default="piecewise")
     ap.add_argument("--states", default=",".join(GRIDS))
+    ap.add_argument("--corners", action="store_true",
+                    help="make the first two sequences of each bound the constant extremes ±b")
     args = ap.parse_args(argv)
     sim = Simulator()
     print(f"noise on one state at a time, {args.samples} sequences per bound, {args.mode}"
-          f"{f' (hold {args.hold:g} s)' if args.mode == 'piecewise' else ''}, window x < 800 m")
+          f"{f' (hold {args.hold:g} s)' if args.mode == 'piecewise' else ''}"
+          f"{', the first two the constant extremes ±b' if args.corners else ''}, window x < 800 m")
     print(f"{'state':6s} {'tolerable (here)':>18s} {'first failing':>15s} {'fails':>14s}   "
           f"{'paper':>24s} {'paper fails':>11s}  runs")
     for state in args.states.split(","):
-        f = tolerable_bound(state, samples=args.samples, mode=args.mode, hold=args.hold, sim=sim)
+        f = tolerable_bound(state, samples=args.samples, mode=args.mode, hold=args.hold, sim=sim,
+                            corners=args.corners)
         paper, paper_spec = PAPER[state]
         fails = ",".join(s.replace("phi", "Φ") for s in f.failed_specs) or "—"
         print(f"{state:6s} {f.text(f.tolerable):>18s} {f.text(f.failing):>15s} {fails:>14s}   "

@@ -105,3 +105,10 @@ def test_a_run_stopped_early_is_unknown_not_satisfied():
     assert r.stop_reason == "timeout"
     verdicts = judge(r.trace)
     assert verdicts[0].status == "unknown"
+
+
+def test_the_package_exposes_the_function_api():
+    import sim
+
+    assert sim.run_approach is run_approach and sim.Scenario is Scenario
+    assert sim.NoisySource is NoisySource
