@@ -4,18 +4,16 @@ every field of the schema documented in docs/json-schema.md."""
 import copy
 import json
 import math
-import sys
 from pathlib import Path
 
 import jsonschema
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-import report_fixtures as F  # noqa: E402
+import report_fixtures as F
 
-from specmon.report import SCHEMA_ID, to_json, write_json  # noqa: E402
-from specmon.report.schema import REPORT_SCHEMA, field_paths  # noqa: E402
-from specmon.spec import load_spec  # noqa: E402
+from specmon.report import SCHEMA_ID, to_json, write_json
+from specmon.report.schema import REPORT_SCHEMA, field_paths
+from specmon.spec import load_spec
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "json-schema.md"
 VALIDATOR = jsonschema.Draft202012Validator(REPORT_SCHEMA)

@@ -1,20 +1,19 @@
 """Terminal report: the per-flight table and the fleet table, as plain text (no terminal)."""
 
 import io
-import sys
+import re
 from pathlib import Path
 
 from rich.console import Console
 
-sys.path.insert(0, str(Path(__file__).parent))
-import report_fixtures as F  # noqa: E402
+import report_fixtures as F
 
-from specmon.report import render_fleet, render_flight  # noqa: E402
+from specmon.report import render_fleet, render_flight
 
 
-def plain(render, *args) -> str:
+def plain(render, *args, width: int = 220) -> str:
     buf = io.StringIO()
-    render(*args, Console(file=buf, width=220, force_terminal=False, color_system=None))
+    render(*args, Console(file=buf, width=width, force_terminal=False, color_system=None))
     return buf.getvalue()
 
 
@@ -44,7 +43,7 @@ def test_unknown_verdicts_give_their_reason_and_interval():
     gap = plain(render_flight, F.make_flight(gap=True))
     row = next(line for line in gap.splitlines() if "lateral deviation" in line)
     assert "unknown" in row and "gap in the data" in row and "[" in row  # a robustness interval
-    assert "data warning: gap" in gap
+    assert re.search(r"data warning +gap: a 3 s gap in the data", gap)
 
 
 def test_text_from_input_files_is_not_rich_markup():
@@ -74,3 +73,30 @@ def test_quiet_console_prints_nothing():
     render_flight(F.make_flight(), console)
     render_fleet([F.make_flight()], console)
     assert buf.getvalue() == ""
+
+
+def test_narrow_console_keeps_every_verdict_and_moves_reasons_below():
+    flight = F.make_flight(vso=None, bump_h=40)
+    text = plain(render_flight, flight, width=80)
+    assert max(len(line.rstrip()) for line in text.splitlines()) <= 80
+    for v in flight.approaches[0].verdicts:
+        row = next(line for line in text.splitlines() if line.startswith(f"│ {F_display(v.id)} "))
+        assert v.status in row
+    assert "Φ1 unknown: V_so unknown (give --aircraft or --vso)" in text
+
+
+def F_display(spec_id: str) -> str:
+    return {"phi": "Φ"}.get(spec_id, "Φ" + spec_id[3:])
+
+
+def test_narrow_fleet_table_fits_80_columns_and_lists_errors_after_it():
+    flights = [F.make_flight("BAD1", source="some/long/folder/name/BAD1_20211007.csv", bump_h=40),
+               F.make_flight("GOOD1"), F.failed_flight(error="flights/broken.csv:line 3: not a number")]
+    text = plain(render_fleet, flights, width=80)
+    lines = text.splitlines()
+    assert max(len(line.rstrip()) for line in lines) <= 80
+    header = next(line for line in lines if "callsign" in line)
+    assert all(f" {s} " in header + " " for s in ("Φ", "Φ1", "Φ2", "Φ3", "Φ4", "Φ5"))
+    bad = next(line for line in lines if "BAD1" in line)
+    assert bad.lstrip().startswith("BAD1_20211007.csv") and bad.count("✗") == 3 and "-2.20 Φ3" in bad
+    assert "broken.csv: flights/broken.csv:line 3: not a number" in text

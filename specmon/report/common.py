@@ -64,35 +64,42 @@ def finite(value) -> bool:
 
 
 def num(value, fmt: str = "+.2f", missing: str = "—") -> str:
-    return format(float(value), fmt) if finite(value) else missing
+    """A number for people: two decimals, or two significant digits below 0.1 (a margin of
+    0.004 m/s must not read as +0.00)."""
+    if not finite(value):
+        return missing
+    value = float(value)
+    if fmt == "+.2f" and value != 0 and abs(value) < 0.095:
+        return format(value, "+.2g")
+    return format(value, fmt)
 
 
-def robustness_text(v: Verdict) -> str:
+def robustness_text(v: Verdict, with_aviation: bool = True) -> str:
     """``+0.84 m/s (+1.6 kt)`` when exact; the interval ``[−26.00, +2.60] m/s`` when data are
     missing (unknown samples count as −∞ / +∞, so the exact value lies in between)."""
     unit = unit_of(v)
     if v.lower is not None and v.upper is not None and v.lower != v.upper:
-        return f"[{num(v.lower, '+.2f', '−∞')}, {num(v.upper, '+.2f', '+∞')}] {unit}".rstrip()
+        return f"[{num(v.lower, missing='−∞')}, {num(v.upper, missing='+∞')}] {unit}".rstrip()
     if not finite(v.robustness):
         return "—"
-    text = f"{v.robustness:+.2f} {unit}".rstrip()
-    av = aviation(v.robustness, v)
+    text = f"{num(v.robustness)} {unit}".rstrip()
+    av = aviation(v.robustness, v) if with_aviation else ""
     return f"{text} ({av})" if av else text
 
 
 def phi_robustness_text(phi: Verdict, conjuncts: list[Verdict]) -> str:
     """Φ's robustness is that of its worst conjunct: say which, in that conjunct's unit."""
-    text = robustness_text(phi)
+    text = robustness_text(phi, False)
     if finite(phi.robustness) and phi.lower == phi.upper:
         for v in conjuncts:
             if finite(v.robustness) and v.robustness == phi.robustness:
                 unit = unit_of(v)
-                return f"{phi.robustness:+.2f} {unit} ({display_id(v.id)})".replace("  ", " ")
+                return f"{num(phi.robustness)} {unit} ({display_id(v.id)})".replace("  ", " ")
     return text
 
 
-def verdict_robustness_text(v: Verdict, all_verdicts: list[Verdict]) -> str:
-    return phi_robustness_text(v, all_verdicts[1:]) if v.id == "phi" else robustness_text(v)
+def verdict_robustness_text(v: Verdict, all_verdicts: list[Verdict], with_aviation: bool = True) -> str:
+    return phi_robustness_text(v, all_verdicts[1:]) if v.id == "phi" else robustness_text(v, with_aviation)
 
 
 def time_text(t) -> str:

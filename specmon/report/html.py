@@ -345,7 +345,7 @@ def spec_figure(a: ApproachResult):
         ax = axes[len(panels)]
         m = phi.normalised_margin
         ax.set_title(_mpl(f"Φ {phi.name}: normalised margin of Φ1 ∧ … ∧ Φ5 — {phi.status}"),
-                     color=COLOURS.get(phi.status, "black"), loc="left")
+                     color=COLOURS.get(phi.status, "black"), loc="left", y=1.0, pad=3)
         if m is not None and len(m) == len(x):
             ax.plot(*_broken(tr, x, m), color="#24292f")
             ax.axhline(0.0, color=COLOURS[VIOLATED], lw=0.8, ls="--")
@@ -364,7 +364,7 @@ def spec_figure(a: ApproachResult):
 
 def _spec_panel(ax, v: Verdict, tr, x: np.ndarray) -> None:
     ax.set_title(_mpl(f"{C.display_id(v.id)} {v.name} — {v.status}"), color=COLOURS.get(v.status, "black"),
-                 loc="left")
+                 loc="left", y=1.0, pad=3)
     _x_axis(ax, x)
     if v.envelope is None or not v.signal or not tr.has(v.signal):
         ax.text(0.5, 0.5, _mpl(f"{v.status}: {v.reason or 'no envelope'}"), transform=ax.transAxes,
@@ -432,7 +432,7 @@ def profile_figure(a: ApproachResult):
     ax_v.axvline(0.0, color="black", lw=0.7)
     ax_v.set_ylim(min(0.0, float(np.nanmin(hf))) - 5, float(np.nanmax(hf)) * 1.1 + 5)
     ax_v.set_ylabel("height above threshold h (m)")
-    ax_v.set_title(f"vertical profile — {_mpl(a.runway.name)}", loc="left")
+    ax_v.set_title(f"vertical profile — {_mpl(a.runway.name)}", loc="left", y=1.0, pad=3)
     sec = ax_v.secondary_yaxis("right", functions=(lambda m: m / FT, lambda f: f * FT))
     sec.set_ylabel("ft")
     ax_v.legend(loc="upper right", ncols=2)
@@ -463,7 +463,7 @@ def profile_figure(a: ApproachResult):
         ax_h.axvline(xw[0], color="#57606a", lw=0.7, ls=":")
     ax_h.set_ylim(-ylim, ylim)
     ax_h.set_ylabel("lateral deviation y (m, + left)")
-    ax_h.set_title("horizontal profile", loc="left")
+    ax_h.set_title("horizontal profile", loc="left", y=1.0, pad=3)
     ax_h.legend(loc="best", ncols=2)
     _x_axis(ax_h, np.append(xf, 0.0))
     return fig
@@ -486,17 +486,17 @@ def attitude_figure(a: ApproachResult):
             label = {S.PHI: "φ roll", S.THETA: "θ pitch", S.PSI: "ψ − runway heading"}[c]
             if c == S.PSI:  # heading relative to the runway, wrapped, so it shares the axis
                 vals = (vals - a.runway.heading_deg + 180.0) % 360.0 - 180.0
-            ax.plot(x, vals, label=label)
+            ax.plot(*_broken(tr, x, vals), label=label)
         ax.set_ylabel("deg")
-        ax.set_title("attitude", loc="left")
+        ax.set_title("attitude", loc="left", y=1.0, pad=3)
         ax.legend(loc="upper right", ncols=3)
         _x_axis(ax, x)
     if rates:
         ax = axes.pop(0)
         for c in rates:
-            ax.plot(x, tr[c], label=c)
+            ax.plot(*_broken(tr, x, tr[c]), label=c)
         ax.set_ylabel("deg/s")
-        ax.set_title("angular rates", loc="left")
+        ax.set_title("angular rates", loc="left", y=1.0, pad=3)
         ax.legend(loc="upper right", ncols=3)
         _x_axis(ax, x)
     return fig
@@ -520,16 +520,16 @@ def truth_figure(a: ApproachResult):
     for (ax_v, ax_e), name in zip(axes, pairs):
         truth, est = tr[S.TRUE_PREFIX + name], tr[S.EST_PREFIX + name]
         unit = _UNITS.get(name, "deg" if name in S.ATTITUDE[:3] else "")
-        ax_v.plot(x, truth, color="#24292f", label="truth")
-        ax_v.plot(x, est, color="#bc4c00", lw=0.9, label="estimate")
+        ax_v.plot(*_broken(tr, x, truth), color="#24292f", label="truth")
+        ax_v.plot(*_broken(tr, x, est), color="#bc4c00", lw=0.9, label="estimate")
         ax_v.set_ylabel(f"{_mpl(name)} ({unit})" if unit else _mpl(name))
         ax_v.legend(loc="upper right", ncols=2)
         err = est - truth
-        ax_e.plot(x, err, color="#bc4c00", lw=0.9)
+        ax_e.plot(*_broken(tr, x, err), color="#bc4c00", lw=0.9)
         ax_e.axhline(0.0, color="black", lw=0.6)
         finite = err[np.isfinite(err)]
         stats = f"mean |e| {np.mean(np.abs(finite)):.3g}, sd {np.std(finite):.3g}" if len(finite) else "no data"
-        ax_e.set_title(_mpl(f"{name} error: {stats}"), loc="left")
+        ax_e.set_title(_mpl(f"{name} error: {stats}"), loc="left", y=1.0, pad=3)
         ax_e.set_ylabel(f"estimate − truth ({unit})" if unit else "estimate − truth")
         _x_axis(ax_v, x)
         _x_axis(ax_e, x)

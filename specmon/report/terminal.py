@@ -8,6 +8,9 @@ itself.  Without a terminal rich writes plain text (no colour codes).  The CLI's
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from rich import box
 from rich.console import Console, Group
 from rich.table import Table
 from rich.text import Text
@@ -23,42 +26,69 @@ def _status_text(status: str) -> Text:
     return Text(status, style=STYLES.get(status, ""))
 
 
-def approach_table(result: FlightResult, a: ApproachResult) -> Table:
-    """The verdict table of one approach."""
+WIDE = 150  # console columns from which the table holds names and reasons too
+MEDIUM = 110
+
+
+def approach_table(result: FlightResult, a: ApproachResult, width: int = WIDE) -> Table:
+    """The verdict table of one approach, laid out for a console ``width`` columns wide:
+    narrower consoles lose the names, the aviation units and the reason column (the
+    reasons then follow the table, see :func:`reasons_text`)."""
     title = Text.assemble((f"{result.label}", "bold"), f" — approach {a.index}: ", a.runway.name, f", {a.outcome}")
     table = Table(title=title, title_justify="left", expand=False)
-    for col, kw in (("spec", {}), ("name", {}), ("verdict", {}), ("robustness", {"justify": "right"}),
-                    ("normalised", {"justify": "right"}), ("first violation", {}),
-                    ("intervals", {"justify": "right"}), ("reason", {"overflow": "fold"})):
+    wide, medium = width >= WIDE, width >= MEDIUM
+    cols = [("spec", {})]
+    if medium:
+        cols.append(("name", {}))
+    cols += [("verdict", {}), ("robustness", {"justify": "right"}), ("normalised" if medium else "norm.",
+             {"justify": "right"}), ("first violation", {"overflow": "fold"}),
+             ("intervals" if medium else "n", {"justify": "right"})]
+    if wide:
+        cols.append(("reason", {"overflow": "fold"}))
+    for col, kw in cols:
         table.add_column(col, **kw)
     for v in a.verdicts:
-        table.add_row(Text(C.display_id(v.id), style="bold" if v.id == "phi" else ""), Text(v.name),
-                      _status_text(v.status), Text(C.verdict_robustness_text(v, a.verdicts)), Text(C.num(v.normalised)),
-                      Text(C.first_violation_text(v)), Text(str(len(v.intervals)) if v.intervals else ""),
-                      Text(v.reason))
+        row = [Text(C.display_id(v.id), style="bold" if v.id == "phi" else "")]
+        if medium:
+            row.append(Text(v.name))
+        row += [_status_text(v.status), Text(C.verdict_robustness_text(v, a.verdicts, medium)),
+                Text(C.num(v.normalised)), Text(C.first_violation_text(v)),
+                Text(str(len(v.intervals)) if v.intervals else "")]
+        if wide:
+            row.append(Text(v.reason))
+        table.add_row(*row)
     return table
 
 
-def approach_header(a: ApproachResult) -> Text:
-    lines = [("runway", C.runway_text(a)), ("window", C.window_text(a)), ("datum", C.datum_text(a))]
-    vb = getattr(a.trace, "velocity_basis", "")
-    if vb:
-        lines.append(("velocities", vb))
+def reasons_text(a: ApproachResult) -> Text:
+    """The reasons, one line per specification that has one (narrow consoles)."""
     text = Text()
-    for key, value in lines:
-        text.append(f"  {key}: ", style="dim")
-        text.append(value)
-        text.append("\n")
-    for note in a.notes:
-        text.append("  note: ", style="cyan")
-        text.append(note)
-        text.append("\n")
-    for f in a.quality:
-        text.append(f"  data {f.severity}: ", style="yellow" if f.severity != "info" else "dim")
-        text.append(f"{f.kind}: {f.message}{_span(f)}")
-        text.append("\n")
+    for v in a.verdicts:
+        if v.reason:
+            text.append(f"  {C.display_id(v.id)} {v.status}: ", style=STYLES.get(v.status, ""))
+            text.append(v.reason)
+            text.append("\n")
     text.rstrip()
     return text
+
+
+def approach_header(a: ApproachResult) -> Table:
+    """Key/value lines above the table; long values wrap under their value column."""
+    grid = Table.grid(padding=(0, 1))
+    grid.add_column(style="dim", no_wrap=True)
+    grid.add_column(overflow="fold")
+    grid.add_row("  runway", Text(C.runway_text(a)))
+    grid.add_row("  window", Text(C.window_text(a)))
+    grid.add_row("  datum", Text(C.datum_text(a)))
+    vb = getattr(a.trace, "velocity_basis", "")
+    if vb:
+        grid.add_row("  velocities", Text(vb))
+    for note in a.notes:
+        grid.add_row(Text("  note", style="cyan"), Text(note))
+    for f in a.quality:
+        grid.add_row(Text(f"  data {f.severity}", style="yellow" if f.severity != "info" else "dim"),
+                     Text(f"{f.kind}: {f.message}{_span(f)}"))
+    return grid
 
 
 def _span(f) -> str:
@@ -69,7 +99,7 @@ def _span(f) -> str:
     return ""
 
 
-def flight_renderable(result: FlightResult) -> Group:
+def flight_renderable(result: FlightResult, width: int = WIDE) -> Group:
     head = Text()
     head.append(result.label, style="bold")
     head.append("  ")
@@ -80,38 +110,59 @@ def flight_renderable(result: FlightResult) -> Group:
     if ac:
         head.append(f"  aircraft {ac}")
     parts: list = [head]
-    for f in result.quality:
-        parts.append(Text.assemble(("  data ", "yellow"), f"{f.severity}: {f.kind}: {f.message}{_span(f)}"))
+    if result.quality:
+        grid = Table.grid(padding=(0, 1))
+        grid.add_column(no_wrap=True)
+        grid.add_column(overflow="fold")
+        for f in result.quality:
+            grid.add_row(Text(f"  data {f.severity}", style="yellow" if f.severity != "info" else "dim"),
+                         Text(f"{f.kind}: {f.message}{_span(f)}"))
+        parts.append(grid)
     if result.error is not None:
         parts.append(Text.assemble(("  error: ", STYLES["error"]), result.error))
     elif not result.approaches:
         parts.append(Text.assemble(("  error: ", STYLES["error"]), "no approach found"))
     for a in result.approaches:
         parts.append(approach_header(a))
-        parts.append(approach_table(result, a))
+        parts.append(approach_table(result, a, width))
+        if width < WIDE and any(v.reason for v in a.verdicts):
+            parts.append(reasons_text(a))
     return Group(*parts)
 
 
 def render_flight(result: FlightResult, console: Console | None = None) -> None:
     """Print one flight's header and one verdict table per approach."""
     console = console or Console()
-    console.print(flight_renderable(result))
+    console.print(flight_renderable(result, console.width))
 
 
-def fleet_table(results: list[FlightResult]) -> Table:
+def _flight_error(r: FlightResult) -> str:
+    return r.error if r.error is not None else ("no approach found" if not r.approaches else "")
+
+
+def fleet_table(results: list[FlightResult], width: int = WIDE) -> Table:
+    """One row per flight.  Below ``WIDE`` columns: file names without their folder, a
+    lighter box, and the errors listed after the table (:func:`fleet_errors`)."""
+    wide = width >= WIDE
     symbols = C.SYMBOLS
     spec_ids: list[str] = []
     for r in results:
         for sid in C.flight_statuses(r):
             if sid not in spec_ids:
                 spec_ids.append(sid)
-    table = Table(title="fleet", title_justify="left")
-    for col in ("file", "callsign", "runway", "outcome"):
-        table.add_column(col, overflow="fold")
+    # narrow: one blank between columns (SIMPLE_HEAD's divider, no padding), so that 80
+    # columns hold file, callsign, runway, outcome, the six symbols and the worst margin
+    table = Table(title="fleet", title_justify="left", box=box.HEAVY_HEAD if wide else box.SIMPLE_HEAD,
+                  pad_edge=wide, padding=(0, 1) if wide else (0, 0))
+    table.add_column("file", overflow="fold" if wide else "ellipsis", no_wrap=not wide,
+                     max_width=None if wide else 20)
+    for col, min_width in (("callsign", 7), ("runway", 8), ("outcome", 6)):
+        table.add_column(col, no_wrap=True, overflow="ellipsis", min_width=None if wide else min_width)
     for sid in spec_ids:
-        table.add_column(C.display_id(sid), justify="center")
-    table.add_column("worst (normalised)", justify="right")
-    table.add_column("error", overflow="fold")
+        table.add_column(C.display_id(sid), justify="center", no_wrap=True, min_width=len(C.display_id(sid)))
+    table.add_column("worst (normalised)" if wide else "worst", justify="right", no_wrap=True)
+    if wide:
+        table.add_column("error", overflow="fold")
     for r in results:
         statuses = C.flight_statuses(r)
         runways = ", ".join(dict.fromkeys(a.runway.name for a in r.approaches))
@@ -123,10 +174,28 @@ def fleet_table(results: list[FlightResult]) -> Table:
         worst = C.worst_margin(r)
         worst_text = Text(f"{worst[1]:+.2f} {C.display_id(worst[0])}", style="red" if worst[1] < 0 else "") \
             if worst else Text("")
-        error = r.error if r.error is not None else ("no approach found" if not r.approaches else "")
-        table.add_row(Text(r.source), Text(r.label), Text(runways), Text(outcomes), *cells, worst_text,
-                      Text(error, style=STYLES["error"]))
+        file_text = Text(r.source if wide else Path(r.source).name or r.source)
+        row = [file_text, Text(r.label), Text(runways), Text(outcomes), *cells, worst_text]
+        if wide:
+            row.append(Text(_flight_error(r), style=STYLES["error"]))
+        elif _flight_error(r):
+            row[3] = Text("error", style=STYLES["error"])
+        table.add_row(*row)
     return table
+
+
+def fleet_errors(results: list[FlightResult]) -> Text:
+    """``file: error`` per flight not judged (narrow consoles)."""
+    text = Text()
+    for r in results:
+        err = _flight_error(r)
+        if err:
+            text.append(Path(r.source).name or r.source, style="bold")
+            text.append(": ")
+            text.append(err, style=STYLES["error"])
+            text.append("\n")
+    text.rstrip()
+    return text
 
 
 def fleet_summary(results: list[FlightResult]) -> Text:
@@ -143,5 +212,7 @@ def fleet_summary(results: list[FlightResult]) -> Text:
 def render_fleet(results: list[FlightResult], console: Console | None = None) -> None:
     """Print one summary row per flight, then the counts."""
     console = console or Console()
-    console.print(fleet_table(results))
+    console.print(fleet_table(results, console.width))
+    if console.width < WIDE and any(_flight_error(r) for r in results):
+        console.print(fleet_errors(results))
     console.print(fleet_summary(results))
