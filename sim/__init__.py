@@ -6,6 +6,7 @@ The function API (what the CLI and the falsifier call)::
     result = run_approach(Scenario(dy=5.0, dh=-3.0), source=NoisySource({"y": Bound(6.5)}),
                           hooks=[my_hook])
     result.trace, result.stop_reason, result.samples
+    from sim.judge import judge; judge(result.trace)   # Φ, Φ1..Φ5 as specmon check judges them
 
 Names are resolved lazily so that ``import sim.vision`` (or anything else under ``sim``)
 does not pull in the simulator.
@@ -19,7 +20,7 @@ _EXPORTS = {
     "AircraftState": "seam", "StateSource": "seam", "TruthSource": "seam",
     "Sample": "hooks", "MonitorHook": "hooks", "Recorder": "hooks",
     "Wind": "airframe", "Configuration": "airframe", "TrimError": "airframe",
-    "Glidepath": "glideslope", "judge": "judge",
+    "Glidepath": "glideslope",
 }
 
 __all__ = sorted(_EXPORTS)
