@@ -219,3 +219,11 @@ def test_a_row_with_too_many_fields_names_its_line(tmp_path):
     rows[20] += ",extra"
     err = error_of(write(tmp_path, "\n".join([HEADER, *rows]) + "\n"))
     assert err.where == "line 22" and "Expected 11 fields" in err.problem
+
+
+def test_windows_line_ends_and_a_byte_order_mark_keep_the_line_numbers(tmp_path):
+    text = "\ufeff" + "\r\n".join([HEADER, *ROWS[:50]]) + "\r\n"
+    [trace] = adapters.read_tracks(write(tmp_path, text))
+    [ref] = adapters.read_tracks(AFR26TR)
+    assert len(trace) == 50 and trace.data["line"].tolist() == list(range(2, 52))
+    assert trace.data["alt"].equals(ref.data["alt"].iloc[:50])
