@@ -37,7 +37,7 @@ from typing import Mapping, NamedTuple
 import numpy as np
 
 from . import signals as S
-from .monitor import SATISFIED, UNKNOWN, VIOLATED, Interval, Verdict, _status
+from .monitor import SATISFIED, UNKNOWN, VIOLATED, Interval, Verdict, _status, spec_margins
 from .spec import _FUNCTIONS, BoundExpression, BoundSpec, Spec
 
 INF = math.inf
@@ -138,11 +138,6 @@ def _nan_min(dst: str, src: str) -> str:
     return f"if {src} != {src} or {src} < {dst}: {dst} = {src}"
 
 
-def _nan_fmin(dst: str, src: str) -> str:
-    """``dst = np.fmin(dst, src)``: NaN ignored."""
-    return f"if {dst} != {dst} or {src} < {dst}: {dst} = {src}"
-
-
 @dataclass
 class _Item:
     """One judged until: Φ or a Φi (specifications blocked from the start have none)."""
@@ -154,29 +149,31 @@ class _Item:
     decidable: bool = True
 
 
+# per judged item: the until's tracks (Φ) or the invariant's minimum (Φi), then the judging
 _STATE = ("E", "P", "B", "Pl", "Bl", "Pu", "Bu", "Pk", "Bk", "K", "U", "X",
-          "R", "RT", "RX", "RW", "F", "I", "NM", "N", "D")
+          "R", "RT", "RX", "RW", "F", "I", "N", "D")
 _INIT = {"E": "True", "P": "INF", "B": "NINF", "Pl": "INF", "Bl": "NINF", "Pu": "INF", "Bu": "NINF",
-         "Pk": "INF", "Bk": "NINF", "K": "0", "U": "INF", "X": "False", "R": "False", "RT": "NAN", "RX": "NAN", "RW": "NAN",
-         "F": "None", "I": "[]", "NM": "INF", "N": "0", "D": "0"}
+         "Pk": "INF", "Bk": "NINF", "K": "0", "U": "INF", "X": "False", "R": "False", "RT": "NAN",
+         "RX": "NAN", "RW": "NAN", "F": "None", "I": "[]", "N": "0", "D": "0"}
+_GLOBAL = {"NS": "0", "SLOW": "0", "JUDGING": "True", "END": "0", "PT": "NAN", "PX": "NAN", "LASTGAP": "-1"}
 
 
-def _unknown_update(i: int, m: str, p: str, pk: str) -> list[str]:
-    """The lower and upper tracks of item i for a sample with an unknown φ or ψ."""
+def _unknown_update(i: int, ml: str, mu: str, p: str, pk: str) -> list[str]:
+    """The lower and upper tracks of Φ's until for a sample with an unknown φ or ψ."""
     return [
-        f"_ml = {m} if {m} == {m} else NINF", f"_pl = {p} if {pk} else NINF",
+        f"_ml = {ml} if {ml} == {ml} else NINF", f"_pl = {p} if {pk} else NINF",
         f"_c = _pl if _pl < Pl{i} else Pl{i}", f"if _c > Bl{i}: Bl{i} = _c", f"if _ml < Pl{i}: Pl{i} = _ml",
-        f"_mu = {m} if {m} == {m} else INF", f"_pu = {p} if {pk} else INF",
+        f"_mu = {mu} if {mu} == {mu} else INF", f"_pu = {p} if {pk} else INF",
         f"_c = _pu if _pu < Pu{i} else Pu{i}", f"if _c > Bu{i}: Bu{i} = _c", f"if _mu < Pu{i}: Pu{i} = _mu",
     ]
 
 
-def _known_update(i: int, m: str, p: str, tracks=("l", "u", "k")) -> list[str]:
+def _known_update(i: int, ml: str, mu: str, mk: str, p: str) -> list[str]:
     out = []
-    for tr in tracks:
+    for tr, m in (("l", ml), ("u", mu), ("k", mk)):
         P, B = f"P{tr}{i}", f"B{tr}{i}"
         out += [f"_c = {p} if {p} < {P} else {P}", f"if _c > {B}: {B} = _c", f"if {m} < {P}: {P} = {m}"]
-    return out
+    return out + [f"K{i} += 1"]
 
 
 def _leave_exact(i: int) -> list[str]:
@@ -187,40 +184,47 @@ def _indent(lines: list[str], n: int = 1) -> list[str]:
     return ["    " * n + ln for ln in lines]
 
 
+def _expr(e: BoundExpression) -> str:
+    text = _py(e)
+    return f"({text})"
+
+
 class OnlineMonitor:
-    """Φ and each Φi of ``spec``, judged sample by sample; see the module docstring."""
+    """Φ and each Φi of ``spec``, judged sample by sample; see the module docstring.
+
+    ``update(sample)`` is compiled per monitor (an instance attribute); ``mark_gap(reason)``
+    says that behaviour between the last sample and the next is unknown; ``finish(open_end)``
+    gives the verdicts.  The samples are kept (a tuple of the needed signals each), so that
+    ``finish`` can give the per-sample margins, normalised margins and envelopes for plots,
+    computed by the offline code itself.
+    """
 
     def __init__(self, spec: Spec, values: Mapping[str, float], unavailable: Mapping[str, str] | None = None,
-                 keep_history: bool = True):
+                 h_uncertainty: float = 0.0, psi_key: str | None = None):
+        """``h_uncertainty``: ± metres of h (the altitude datum), as ``Window.h_uncertainty``;
+        ``psi_key``: the sample key that carries ψ (where the window ends), as ``Window.psi``."""
         self.spec = spec
+        self.psi_key = psi_key
+        self.h_uncertainty = float(h_uncertainty)
         self.values = dict(values)
         self.unavailable = dict(unavailable or {})
         for p in spec.missing(self.values):
             self.unavailable.setdefault(p, f"parameter {p} has no value")
-        self.keep_history = keep_history
-        self.seen: set[str] = set()  # signals that appeared in some sample (offline: the columns)
-        self._all_seen = False
-        self.samples = 0
+        self._seen: set[str] = set()  # signals present in some sample taken the slow way
         self._gap_reasons: list[str] = []
         self._finished = False
-        self._gap_pending = False
         self._build()
 
     # --- construction ----------------------------------------------------------------------
     def _build(self) -> None:
-        spec, values, unavailable = self.spec, self.values, self.unavailable
-        self.blocked: dict[str, list[str]] = {}  # spec id -> reasons (known from the start)
-        active: list[BoundSpec] = []
-        for sp in spec.specs:
-            needs = {b.signal for b in sp.bounds} | (sp.parameters() - set(values))
-            reasons = [unavailable[k] for k in sorted(needs) if k in unavailable]
-            if reasons:
-                self.blocked[sp.id] = reasons
-            else:
-                active.append(sp)
-        self.active = active
+        spec, values, unavailable, psi_key = self.spec, self.values, self.unavailable, self.psi_key
         self.needs = {sp.id: sorted({b.signal for b in sp.bounds} | (sp.parameters() - set(values)))
                       for sp in spec.specs}
+        self.blocked = {sp.id: [unavailable[k] for k in self.needs[sp.id] if k in unavailable]
+                        for sp in spec.specs}
+        self.blocked = {k: v for k, v in self.blocked.items() if v}
+        active = [sp for sp in spec.specs if sp.id not in self.blocked]
+        self.active = active
         f = spec.formula
         items: list[_Item] = []
         if f is not None:
@@ -228,110 +232,105 @@ class OnlineMonitor:
         items += [_Item(sp.id, sp.name, sp.formula, sp) for sp in active]
         self.items = items
         self.ids = tuple(it.id for it in items)
+        # the datum's uncertainty widens the margins of the bounds that involve h (monitor.evaluate)
+        self.spread = {sp.id: (self.h_uncertainty if S.H in sp.signals(set(values)) else 0.0) for sp in active}
         self._undecidable = frozenset(it.id for it in items if not it.decidable)
 
         names: set[str] = {S.TIME, S.X, S.H}
         lines: list[str] = []
-        row: list[str] = []  # the history row: per active spec m, n, elo, ehi; then Φ's m, n; then p
-        bound_exprs: list[tuple[str, str, str | None, str | None]] = []
         for j, sp in enumerate(active):
             for k, b in enumerate(sp.bounds):
                 lo = b.lower.bind(values) if b.lower is not None else None
                 hi = b.upper.bind(values) if b.upper is not None else None
                 names.add(b.signal)
-                for e in (lo, hi):
-                    if e is not None:
-                        names.update(e.signals)
-                s = _var(b.signal)
-                lo_v, hi_v = f"_lo{j}_{k}", f"_hi{j}_{k}"
-                if lo is not None:
-                    lines.append(f"{lo_v} = {_py(lo)}")
-                if hi is not None:
-                    lines.append(f"{hi_v} = {_py(hi)}")
-                # the bound's margin, as spec_margins: min(s - lo, hi - s), NaN propagating
+                names.update(*(e.signals for e in (lo, hi) if e is not None))
+                s, mb = _var(b.signal), (f"m{j}" if k == 0 else "_mb")
+                # the bound's margin as spec_margins has it: min(s - lo, hi - s), NaN propagating
                 if lo is not None and hi is not None:
-                    lines += [f"_mb = {s} - {lo_v}", f"_a = {hi_v} - {s}", _nan_min("_mb", "_a"),
-                              f"_w = {hi_v} - {lo_v}"]
+                    lines += [f"{mb} = {s} - {_expr(lo)}", f"_a = {_expr(hi)} - {s}", _nan_min(mb, "_a")]
                 elif lo is not None:
-                    lines += [f"_mb = {s} - {lo_v}", f"_w = abs({lo_v})"]
+                    lines += [f"{mb} = {s} - {_expr(lo)}"]
                 else:
-                    lines += [f"_mb = {hi_v} - {s}", f"_w = abs({hi_v})"]
-                lines.append("_nb = _mb / _w if _w > 0 else NAN")
-                if k == 0:
-                    lines += [f"m{j} = _mb", f"n{j} = _nb",
-                              f"e{j} = {lo_v if lo is not None else 'NINF'}",
-                              f"f{j} = {hi_v if hi is not None else 'INF'}"]
-                else:
-                    lines += [_nan_min(f"m{j}", "_mb"), _nan_fmin(f"n{j}", "_nb")]
-            row += [f"m{j}", f"n{j}", f"e{j}", f"f{j}"]
+                    lines += [f"{mb} = {_expr(hi)} - {s}"]
+                if k:
+                    lines.append(_nan_min(f"m{j}", "_mb"))
         item_m: list[str] = []
-        item_n: list[str] = []
+        self._phi_spread = False
         if f is not None:
             # Φ's margin: the conjunction (blocked conjuncts are unknown at every sample)
-            lines += ["mc = INF", "nc = INF"]
+            parts = []
             for cid in f.conjuncts:
                 j = next((q for q, sp in enumerate(active) if sp.id == cid), None)
-                mv, nv = (f"m{j}", f"n{j}") if j is not None else ("NAN", "NAN")
-                lines += [_nan_min("mc", mv), _nan_min("nc", nv)]
-            row += ["mc", "nc"]
+                parts.append(f"m{j}" if j is not None else "NAN")
+            lines.append(f"mc = {parts[0] if parts else 'INF'}")
+            lines += [_nan_min("mc", v) for v in parts[1:]]
             item_m.append("mc")
-            item_n.append("nc")
-            up = f.upper.bind(values)
-            names.add(f.signal)
-            names.update(up.signals)
-            lines.append(f"p = ({_py(up)}) - {_var(f.signal)}")
+            spreads = [self.spread.get(cid, 0.0) for cid in f.conjuncts]
+            self._phi_spread = any(spreads)
+            if any(spreads):  # the conjunction at the two ends of what the datum allows
+                for name, sign in (("mcl", "-"), ("mch", "+")):
+                    terms = [f"{v} {sign} {sp!r}" if sp and v != "NAN" else v for v, sp in zip(parts, spreads)]
+                    lines.append(f"{name} = {terms[0]}")
+                    for tm in terms[1:]:
+                        lines += [f"_a = {tm}", _nan_min(name, "_a")]
+            if psi_key is not None:
+                names.add(psi_key)
+                lines.append(f"p = {_var(psi_key)} + 0.0")
+            else:
+                up = f.upper.bind(values)
+                names.add(f.signal)
+                names.update(up.signals)
+                lines.append(f"p = {_expr(up)} - {_var(f.signal)}")
         else:
-            lines.append("p = NINF")  # no until: an invariant, closed by finish()
-        row.append("p")
+            lines.append("p = NINF")  # no until: the window is the whole trace
         item_m += [f"m{j}" for j in range(len(active))]
-        item_n += [f"n{j}" for j in range(len(active))]
-        self._names = sorted(names)
-        self._row_len = len(row)
-        self._source = self._generate(lines, row, item_m, item_n)
+        self._names = tuple(sorted(names))
+        self._source = self._generate(lines, item_m)
         namespace = {"INF": INF, "NINF": -INF, "NAN": NAN, "_pow": _pow, "_div": _div,
                      **{f"_fn_{k}": v for k, v in _FUNCTIONS.items()}}
         exec(compile(self._source, "<specmon.online>", "exec"), namespace)
-        self._step, self._gap, self._state = namespace["_factory"](self.keep_history)
+        self.update, self._gap, self._state = namespace["_factory"](
+            self.ids, self._undecidable, self._clean, self._change, OnlineStatus, tuple.__new__)
 
-    def _generate(self, lines: list[str], row: list[str], item_m: list[str], item_n: list[str]) -> str:
+    def _generate(self, lines: list[str], item_m: list[str]) -> str:
         n_items = len(self.items)
         until = [it.spec is None for it in self.items]  # Φ: the until; each Φi: "always" until the end
-        state = [f"{v}{i}" for i in range(n_items) for v in _STATE] + ["NS", "JUDGING", "PT", "PX"]
-        src = ["def _factory(keep_history):"]
+        inv = [i for i in range(n_items) if not until[i]]
+        state = [f"{v}{i}" for i in range(n_items) for v in _STATE] + list(_GLOBAL)
+        src = ["def _factory(IDS, UND, _clean, _change, _Status, _new):"]
         for i in range(n_items):
             src += _indent([f"{v}{i} = {_INIT[v]}" for v in _STATE])
-        src += _indent(["NS = 0", "JUDGING = True", "PT = NAN", "PX = NAN", "HIST = []",
-                        "_append = HIST.append", "_e = ()"])
-        # --- step(sample): read, margins, untils, judging, decisions
+            if until[i] and self._phi_spread:
+                src += _indent([f"E{i} = False"])
+        src += _indent([f"{k} = {v}" for k, v in _GLOBAL.items()] + ["HIST = []", "_append = HIST.append"])
         body = []
         reads = [f"{_var(nm)} = sample[{nm!r}]" for nm in self._names]
-        body += ["try:"] + _indent(reads) + ["except KeyError:"]
-        body += _indent([f"{_var(nm)} = sample.get({nm!r}, NAN)" for nm in self._names] + ["_missing = True"])
-        body += ["else:", "    _missing = False"]
-        body += lines
         used = set(re.findall(r"\bs_\w+", " ".join(lines)))
         # a non-number where only judging reads it must fail here, before any state changes
-        body += [f"{_var(nm)} + 0.0" for nm in (S.TIME, S.X, S.H) if _var(nm) not in used]
+        checks = [f"{_var(nm)} + 0.0" for nm in (S.TIME, S.X, S.H) if _var(nm) not in used]
+        body += ["try:"] + _indent(reads + lines + checks)
+        body += ["except (KeyError, TypeError):"]
+        body += _indent(["sample = _clean(sample)", "SLOW += 1"] + reads + lines)
         body.append("pk = p == p")
         for i in range(n_items):
             if not until[i]:
                 continue
             m = item_m[i]
-            body += [f"if E{i}:"]
+            ml, mu = ("mcl", "mch") if self._phi_spread else (m, m)
+            body += [f"if E{i}:"]  # one track while everything is known (never with a spread)
             body += _indent([f"if {m} == {m} and pk:"])
             body += _indent([f"_c = p if p < P{i} else P{i}", f"if _c > B{i}: B{i} = _c",
                              f"if {m} < P{i}: P{i} = {m}"], 2)
             body += _indent(["else:"])
-            body += _indent(_leave_exact(i) + _unknown_update(i, m, "p", "pk"), 2)
+            body += _indent(_leave_exact(i) + _unknown_update(i, ml, mu, "p", "pk"), 2)
             body += ["else:"]
             body += _indent([f"if {m} == {m} and pk:"])
-            body += _indent(_known_update(i, m, "p") + [f"K{i} += 1"], 2)
+            body += _indent(_known_update(i, ml, mu, m, "p"), 2)
             body += _indent(["else:"])
-            body += _indent(_unknown_update(i, m, "p", "pk"), 2)
+            body += _indent(_unknown_update(i, ml, mu, "p", "pk"), 2)
         # judging: the samples before ψ ≥ 0 is first met (the invariants, first violation,
-        # intervals, normalised margin)
-        inv = [i for i in range(n_items) if not until[i]]
-        body += ["if JUDGING:", "    if p >= 0:", "        JUDGING = False"]
+        # intervals); the sample that meets it closes the runs of violations
+        body += ["if JUDGING:", "    if p >= 0:", "        JUDGING = False", "        END = NS"]
         body += _indent([f"if R{i}: R{i} = False; I{i}.append((RT{i}, PT, RX{i}, PX, RW{i}))"
                          for i in range(n_items)], 2)
         if inv:  # nothing judged: the invariants are unknown (monitor.invariant_interval)
@@ -339,96 +338,87 @@ class OnlineMonitor:
         body += ["    else:"]
         jb = []
         for i in range(n_items):
-            m, nv = item_m[i], item_n[i]
-            jb += [f"if {m} < 0:",
+            m = item_m[i]
+            close = f"if R{i}: R{i} = False; I{i}.append((RT{i}, PT, RX{i}, PX, RW{i}))"
+            keep = [f"if {m} < U{i}: U{i} = {m}"] if not until[i] else []
+            jb += [f"if {m} >= 0:"] + _indent([close] + keep)
+            jb += [f"elif {m} < 0:",
                    f"    if not R{i}:",
                    f"        R{i} = True; RT{i} = s_time; RX{i} = s_x; RW{i} = {m}",
                    f"        if F{i} is None: F{i} = (s_time, s_x, s_h, {m})",
-                   f"    elif {m} < RW{i}: RW{i} = {m}",
-                   f"elif {m} >= 0:",
-                   f"    if R{i}: R{i} = False; I{i}.append((RT{i}, PT, RX{i}, PX, RW{i}))",
-                   "else:",
-                   f"    N{i} += 1",
-                   f"    if R{i}: R{i} = False; I{i}.append((RT{i}, PT, RX{i}, PX, RW{i}))"]
-            if not until[i]:
-                jb += [f"if {m} < U{i}: U{i} = {m}", f"elif {m} != {m}: X{i} = True"]
-            jb += [f"if NINF < {nv} < NM{i}: NM{i} = {nv}"]
+                   f"    elif {m} < RW{i}: RW{i} = {m}"] + _indent(keep)
+            jb += ["else:", f"    N{i} += 1", "    " + close] + ([f"    X{i} = True"] if not until[i] else [])
         body += _indent(jb, 2)
-        body += ["NS += 1", "PT = s_time", "PX = s_x", "if keep_history:"]
-        body += ["    _append((" + ", ".join(row) + ",))"]
-        # the running interval (the future unknown) and the decisions
-        ch = ["_ch = _e"]
-        bounds = []
+        body += ["NS += 1", "PT = s_time", "PX = s_x",
+                 "_append((" + ", ".join(_var(nm) for nm in self._names) + ",))"]
+        # the running interval (the future unknown) and the decisions, final once made
+        ch, bounds = ["_ch = ()"], []
         for i in range(n_items):
             if until[i]:
                 ch += [f"if E{i}:", f"    _l{i} = B{i}; _u{i} = B{i} if B{i} > P{i} else P{i}",
                        "else:", f"    _l{i} = Bl{i}; _u{i} = Bu{i} if Bu{i} > Pu{i} else Pu{i}"]
             else:
-                ch += [f"_u{i} = U{i}", f"_l{i} = NINF if JUDGING or X{i} else U{i}"]
+                sp = self.spread[self.items[i].id]
+                if sp:
+                    ch += [f"_u{i} = U{i} + {sp!r}", f"_l{i} = NINF if JUDGING or X{i} else U{i} - {sp!r}"]
+                else:
+                    ch += [f"_u{i} = U{i}", f"_l{i} = NINF if JUDGING or X{i} else U{i}"]
             if self.items[i].decidable:
                 ch += [f"if not D{i}:",
-                       f"    if _l{i} > 0: D{i} = 1; _ch = _ch + (({i}, 1, _l{i}, {item_m[i]}),)",
-                       f"    elif _u{i} < 0: D{i} = -1; _ch = _ch + (({i}, -1, _u{i}, {item_m[i]}),)"]
+                       f"    if _l{i} > 0: D{i} = 1; _ch += (_change({i}, 1, _l{i}, {item_m[i]}, s_time, s_x, s_h),)",
+                       f"    elif _u{i} < 0: D{i} = -1; _ch += (_change({i}, -1, _u{i}, {item_m[i]}, s_time, s_x, s_h),)"]
             bounds += [f"_l{i}", f"_u{i}"]
         body += ch
-        body.append("return (" + ", ".join(bounds) + ",), _ch, _missing, s_time, s_x, s_h")
-        src += _indent(["def step(sample):", f"    nonlocal {', '.join(state)}"] + _indent(body))
-        # --- gap(): a phantom unknown sample after the last one (offline: unknown_after)
-        inv = [i for i in range(n_items) if not until[i]]
-        gb = ["if JUDGING:"] + _indent([f"X{i} = True" for i in inv] or ["pass"])
+        body.append("return _new(_Status, (IDS, (" + ", ".join(bounds) + ",), _ch, UND))")
+        src += _indent(["def update(sample):", f"    nonlocal {', '.join(state)}"] + _indent(body))
+        # gap(): a phantom unknown sample after the last one (offline: unknown_after)
+        gb = ["if NS == 0 or LASTGAP == NS:", "    return False", "LASTGAP = NS"]
+        gb += ["if JUDGING:"] + _indent([f"X{i} = True" for i in inv] or ["pass"])
         for i in range(n_items):
             if until[i]:
-                gb += [f"if E{i}:"] + _indent(_leave_exact(i)) + _unknown_update(i, "NAN", "NAN", "False")
-        src += _indent(["def gap():", f"    nonlocal {', '.join(state)}"] + _indent(gb))
+                gb += [f"if E{i}:"] + _indent(_leave_exact(i)) + _unknown_update(i, "NAN", "NAN", "NAN", "False")
+        gb.append("return True")
+        src += _indent(["def gap(force=False):", f"    nonlocal {', '.join(state)}", "    if force: LASTGAP = -1"]
+                       + _indent(gb))
         src += _indent(["def get_state():",
                         "    return {" + ", ".join(f"{s!r}: {s}" for s in state) + ", 'HIST': HIST}"])
-        src += _indent(["return step, gap, get_state"])
+        src += _indent(["return update, gap, get_state"])
         return "\n".join(src) + "\n"
 
     # --- feeding ---------------------------------------------------------------------------
-    def update(self, sample: Mapping[str, float]) -> OnlineStatus:
+    def update(self, sample: Mapping[str, float]) -> OnlineStatus:  # replaced per instance in _build
         """Judge one more sample (NaN, None or a missing key: the value is unknown)."""
-        if self._finished:
-            raise RuntimeError("update() after finish()")
-        try:
-            bounds, changes, missing, t, x, h = self._step(sample)
-        except TypeError:  # a None (or other non-number): unknown value
-            bounds, changes, missing, t, x, h = self._step(self._clean(sample))
-            missing = True
-        if missing:
-            self.seen.update(k for k in self._names if k in sample)
-        elif not self._all_seen:
-            self._all_seen = True
-        self._gap_pending = False
-        self.samples += 1
-        if changes:
-            changes = tuple(self._change(c, t, x, h) for c in changes)
-        return OnlineStatus(self.ids, bounds, changes, self._undecidable)
+        raise NotImplementedError
 
     def _clean(self, sample: Mapping[str, float]) -> dict[str, float]:
+        """The slow way for a sample with missing keys or non-numbers: those are unknown."""
         out = {}
         for k in self._names:
+            v = sample.get(k) if hasattr(sample, "get") else None
             if k in sample:
-                try:
-                    out[k] = float(sample[k])
-                except (TypeError, ValueError):
-                    out[k] = NAN
+                self._seen.add(k)
+            try:
+                out[k] = float(v)
+            except (TypeError, ValueError):
+                out[k] = NAN
         return out
 
-    def _change(self, c: tuple, t, x, h) -> Change:
-        i, sign, rob, margin = c
+    def _change(self, i: int, sign: int, rob: float, margin: float, t, x, h) -> Change:
         it = self.items[i]
         return Change(it.id, it.name, SATISFIED if sign > 0 else VIOLATED, float(t), float(x), float(h),
                       float(rob), float(margin))
 
     def mark_gap(self, reason: str = "") -> None:
         """Unknown behaviour between the last sample and the next (offline: ``unknown_after``)."""
+        if self._finished:
+            raise RuntimeError("mark_gap() after finish()")
         if reason:
             self._gap_reasons.append(reason)
-        if self.samples == 0 or self._gap_pending:
-            return  # nothing before the first sample is judged; a gap is one unknown sample
-        self._gap_pending = True
-        self._gap()
+        self._gap()  # nothing before the first sample is judged; a gap is one unknown sample
+
+    @property
+    def samples(self) -> int:
+        return self._state()["NS"]
 
     # --- the end ---------------------------------------------------------------------------
     def finish(self, open_end: bool) -> list[Verdict]:
@@ -436,41 +426,45 @@ class OnlineMonitor:
         if self._finished:
             raise RuntimeError("finish() called twice")
         self._finished = True
+        self.update = self._after_finish
         if open_end:
-            self._gap()  # the unknown future is one more unknown sample for Φ's until
+            self._gap(force=True)  # the unknown future: one more unknown sample for Φ's until
         st = self._state()
-        seen = set(self._names) if self._all_seen else self.seen
-        hist = np.array(st["HIST"], dtype=float).reshape(-1, self._row_len) if self.keep_history else None
-        judging_ended = not st["JUDGING"]
-        n_items = len(self.items)
+        n = st["NS"]
+        seen = set(self._names) if n > st["SLOW"] else self._seen
+        hist = np.array(st["HIST"], dtype=float).reshape(n, len(self._names))
+        cols = {nm: hist[:, k] for k, nm in enumerate(self._names)
+                if nm in seen and nm not in (S.TIME, self.psi_key)}
+        end = n if st["JUDGING"] else st["END"]
         verdicts: dict[str, Verdict] = {}
+        per_spec: dict[str, np.ndarray] = {}
+        norms: dict[str, np.ndarray] = {}
         for sp in self.spec.specs:
             blockers = list(self.blocked.get(sp.id, []))
-            absent = [k for k in self.needs[sp.id] if k not in seen and k not in self.unavailable]
+            absent = [k for k in self.needs[sp.id] if k not in cols and k not in self.unavailable]
             if absent:
                 blockers.append(f"no signal {', '.join(absent)} in the data")
             if blockers:
                 verdicts[sp.id] = Verdict(sp.id, sp.name, sp.formula, UNKNOWN, None, reason="; ".join(blockers))
-        out: list[Verdict] = []
-        offset = 1 if self.spec.formula is not None else 0
-        for i in range(n_items):
-            it = self.items[i]
+                per_spec[sp.id] = norms[sp.id] = np.full(n, np.nan)
+        for i, it in enumerate(self.items):
             if it.id in verdicts:
                 continue
-            v = self._verdict(i, st, hist, seen, open_end, judging_ended)
+            v = self._verdict(i, st, seen, open_end)
             if it.spec is not None:
-                j = i - offset
-                v.signal = it.spec.bounds[0].signal
-                if hist is not None:
-                    v.margin, v.normalised_margin = hist[:, 4 * j].copy(), hist[:, 4 * j + 1].copy()
-                    v.envelope = (hist[:, 4 * j + 2].copy(), hist[:, 4 * j + 3].copy())
-            elif hist is not None:
-                k = 4 * len(self.active)
-                v.margin, v.normalised_margin = hist[:, k].copy(), hist[:, k + 1].copy()
+                margin, norm, env = spec_margins(it.spec, cols, self.values)
+                per_spec[it.id], norms[it.id] = margin, norm
+                v.margin, v.normalised_margin, v.signal, v.envelope = margin, norm, env[0], (env[1], env[2])
+                v.normalised = _finite_min(norm[:end])
             verdicts[it.id] = v
+        out: list[Verdict] = []
         f = self.spec.formula
         if f is not None:
             phi = verdicts[f.id]
+            conj, nconj = np.full(n, np.inf), np.full(n, np.inf)
+            for cid in f.conjuncts:
+                conj, nconj = np.minimum(conj, per_spec[cid]), np.minimum(nconj, norms[cid])
+            phi.margin, phi.normalised_margin, phi.normalised = conj, nconj, _finite_min(nconj[:end])
             if f.signal in self.unavailable:
                 phi.status, phi.reason = UNKNOWN, self.unavailable[f.signal]
             else:
@@ -478,30 +472,36 @@ class OnlineMonitor:
                 if blocked and phi.status == UNKNOWN:
                     phi.reason = "; ".join(dict.fromkeys(f"{v.id}: {v.reason}" for v in blocked))
             out.append(phi)
-        out += [verdicts[sp.id] for sp in self.spec.specs]
-        return out
+        return out + [verdicts[sp.id] for sp in self.spec.specs]
 
-    def _verdict(self, i: int, st: dict, hist, seen: set, open_end: bool, judging_ended: bool) -> Verdict:
+    def _after_finish(self, sample):
+        raise RuntimeError("update() after finish()")
+
+    def _verdict(self, i: int, st: dict, seen: set, open_end: bool) -> Verdict:
         it = self.items[i]
         g = {k: st[f"{k}{i}"] for k in _STATE}
+        judging = st["JUDGING"]
         if it.spec is None:  # Φ: the until
             if g["E"]:
                 value = lower = upper = g["B"]
             else:
                 value = g["Bk"] if g["K"] else NAN
                 lower, upper = g["Bl"], g["Bu"]
-        else:  # Φi: the minimum over the judged samples, as monitor._judge(invariant=True)
-            value = upper = g["U"]
-            incomplete = g["X"] or (not judging_ended and (open_end or self.samples == 0))
-            lower = -INF if incomplete else upper
+        else:  # Φi: "always" over the judged samples, as monitor.invariant_interval
+            spread = self.spread[it.id]
+            value = g["U"]
+            upper = value + spread
+            lower = -INF if (g["X"] or (judging and (open_end or st["NS"] == 0))) else value - spread
         status = _status(lower, upper)
         reasons = []
         if status == UNKNOWN:
             if g["N"]:
                 reasons.append(f"{g['N']} samples lack a value")
             reasons.extend(self._gap_reasons)
-            if open_end and not judging_ended:
+            if open_end and judging:
                 reasons.append("the data end before h ≤ h_f")
+            if (it.spec is None or self.spread[it.id]) and self.h_uncertainty and not reasons:
+                reasons.append(f"the margin is within the altitude datum's uncertainty (±{self.h_uncertainty:.1f} m)")
         first = None
         if g["F"] is not None:
             ft, fx, fh, fm = g["F"]
@@ -511,7 +511,11 @@ class OnlineMonitor:
         if g["R"]:
             intervals.append(Interval(float(g["RT"]), float(st["PT"]), float(g["RX"]), float(st["PX"]),
                                       float(g["RW"])))
-        nm = g["NM"]
-        return Verdict(it.id, it.name, it.formula, status, float(value) if lower == upper else None,
-                       float(lower), float(upper), float(nm) if nm < INF else None, first, intervals,
-                       "; ".join(reasons))
+        exact = lower == upper or (math.isfinite(lower) and math.isfinite(upper))
+        return Verdict(it.id, it.name, it.formula, status, float(value) if exact else None,
+                       float(lower), float(upper), None, first, intervals, "; ".join(reasons))
+
+
+def _finite_min(a: np.ndarray) -> float | None:
+    a = a[np.isfinite(a)]
+    return float(a.min()) if len(a) else None
