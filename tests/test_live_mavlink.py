@@ -1,0 +1,274 @@
+"""`specmon live` on a MAVLink link: a real pymavlink sender on 127.0.0.1 (a thread started and
+stopped by each test) replays a synthetic approach or the real F3A tlog, with faults; the live
+monitor's verdicts are held against the offline checker run on the recording it wrote."""
+
+import math
+import os
+import random
+import time
+
+import pytest
+
+from adapters import mavlink_log
+from adapters.live_mavlink import MavlinkLink, TlogRecorder, connection_device
+from specmon.check import CheckOptions, check_trace
+from specmon.errors import InputError
+from specmon.live import Completed, Established, LiveConfig, LiveSession, Stale, VerdictChange
+from specmon.runways import RunwayDatabase, runway_from_file
+from specmon.spec import load_spec
+
+from live_senders import MavlinkSender, free_port, synthetic_approach, tlog_packets
+
+pytestmark = pytest.mark.timeout(60)
+
+SPEC = load_spec("paper")
+KARB = RunwayDatabase.bundled().get("KARB/06")
+VSO = 24.7  # m/s, 48 kt (C172)
+MAX_GAP = 1.0  # s: the accelerated replay compresses time, so both sides use a short gap
+# The monitor's clock is the receive time (as the recording's).  Replayed 8 times faster than
+# flown, positions still move at a possible speed (32 m/s -> 256 m/s, under the offline
+# spike filter's 400 m/s), so the offline checker judges the recording as flown data.
+PACE = 0.2 / 8 / 1.2  # s per packet: 5 Hz positions plus heartbeats, 8× real time
+F3A_TLOG = "/work/shared/flights/mavlink/f3a_landing.tlog"
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def SINK(x):
+    """A sink rate of 5 m/s between 500 m and 300 m (Φ3 allows 2·tan 3°·u ≈ 3.4 m/s)."""
+    return 5.0 - 32.1 * math.tan(math.radians(3.0)) if 300 < x < 500 else 0.0
+
+
+def config(runway=KARB, vso=VSO, spec=SPEC):
+    values = spec.values()
+    values["V_so"] = vso
+    return LiveConfig(spec=spec, values=values, runway=runway, max_gap_s=MAX_GAP, stale_after_s=0.3,
+                      vanish_after_s=30.0)
+
+
+def drive(schedule, tmp_path, runway=KARB, vso=VSO, spec=SPEC, pace_s=PACE, limit_s=30.0):
+    """Run the live loop (as the CLI does) against a sender; returns (events, link, record)."""
+    port = free_port()
+    record = tmp_path / "live.tlog"
+    link = MavlinkLink(f"udp:127.0.0.1:{port}", record=record)
+    session = LiveSession(config(runway, vso, spec))
+    sender = MavlinkSender(port, schedule, pace_s=pace_s)
+    sender.start()
+    events = []
+    deadline = time.monotonic() + limit_s
+    idle_since = None
+    try:
+        for item in link.samples(timeout=0.05):
+            now = time.time()
+            if isinstance(item, tuple):
+                sid, sample = item
+                events += session.add(f"sysid {sid}", sample, {"sysid": sid})
+                idle_since = None
+            elif sender.done.is_set():
+                idle_since = idle_since or time.monotonic()
+                if time.monotonic() - idle_since > 0.3:
+                    break
+            events += session.tick(now)
+            assert time.monotonic() < deadline, "live loop did not finish in time"
+        events += session.close()
+    finally:
+        sender.stop()
+        link.close()
+    return events, link, record, sender
+
+
+def offline(record, runway=KARB, vso=VSO, spec=SPEC):
+    traces = mavlink_log.read(str(record))
+    assert len(traces) == 1
+    res = check_trace(traces[0], CheckOptions(spec=spec, vso_mps=vso, runway=runway, max_gap_s=MAX_GAP))
+    assert len(res.approaches) == 1
+    return res.approaches[0].verdicts
+
+
+def statuses(verdicts):
+    return [(v.id, v.status) for v in verdicts[:6]]
+
+
+def completed(events):
+    done = [e for e in events if isinstance(e, Completed)]
+    assert len(done) == 1, done
+    return done[0]
+
+
+def assert_same_as_offline(events, record, **kw):
+    online = completed(events).verdicts
+    off = offline(record, **kw)
+    assert statuses(online) == statuses(off)
+    for a, b in zip(online[:6], off[:6]):
+        if a.robustness is not None and b.robustness is not None:
+            assert a.robustness == pytest.approx(b.robustness, abs=1e-9)
+    return online
+
+
+# --- pure parts -------------------------------------------------------------------------------
+def test_connection_strings_bind_to_loopback():
+    assert connection_device("udp:127.0.0.1:14550") == ("udpin:127.0.0.1:14550", {})
+    assert connection_device("udp::14550")[0] == "udpin:127.0.0.1:14550"
+    assert connection_device("udpin:0.0.0.0:14550")[0] == "udpin:0.0.0.0:14550"  # only when asked
+    assert connection_device("tcp:127.0.0.1:5760") == ("tcp:127.0.0.1:5760", {"autoreconnect": True})
+    assert connection_device("serial:/dev/ttyUSB0:57600") == ("/dev/ttyUSB0", {"baud": 57600})
+    assert connection_device("/dev/ttyACM0") == ("/dev/ttyACM0", {"baud": 57600})
+    with pytest.raises(InputError):
+        connection_device("http://example")
+    with pytest.raises(InputError):
+        connection_device("udp:127.0.0.1:port")
+
+
+def test_recorder_flushes_within_a_second(tmp_path):
+    rec = TlogRecorder(tmp_path / "r.tlog", flush_every_s=1.0)
+    pkt = synthetic_approach(KARB)[1]
+    rec.write(1_700_000_000_000_000, pkt)
+    time.sleep(1.05)
+    rec.maybe_flush()  # what the link's idle loop calls
+    # another process (a crash of this one) would see the packet now
+    data = (tmp_path / "r.tlog").read_bytes()
+    assert data == (1_700_000_000_000_000).to_bytes(8, "big") + pkt
+    rec.close()
+
+
+# --- a clean link, then each fault --------------------------------------------------------------
+def test_clean_approach_satisfied_and_equal_to_offline(tmp_path):
+    pkts = synthetic_approach(KARB)
+    events, link, record, _ = drive(pkts, tmp_path)
+    est = [e for e in events if isinstance(e, Established)]
+    assert len(est) == 1 and est[0].runway.name == "KARB/06"
+    online = assert_same_as_offline(events, record)
+    assert [v.status for v in online[:6]] == ["satisfied"] * 6
+    # decided online at h ≤ h_f: the satisfied verdicts were printed as they came
+    changes = [e for e in events if isinstance(e, VerdictChange)]
+    assert {e.spec_id for e in changes} == {"phi", "phi1", "phi2", "phi3", "phi4", "phi5"}
+    assert all(e.new == "satisfied" and e.h <= 4.572 + 1e-9 for e in changes)
+    assert link.stats.packets == len(pkts) and link.stats.lost == 0 and link.stats.bad_data == 0
+    # the recording holds every packet, byte for byte, in tlog records
+    assert record.stat().st_size == sum(8 + len(p) for p in pkts)
+
+
+def test_violation_found_live_and_offline(tmp_path):
+    pkts = synthetic_approach(KARB, dw=SINK)
+    events, link, record, _ = drive(pkts, tmp_path)
+    online = assert_same_as_offline(events, record)
+    assert online[0].status == "violated"
+    first = [e for e in events if isinstance(e, VerdictChange) and e.new == "violated"]
+    assert first and 280 < first[0].x < 520  # decided during the excursion, not at the end
+
+
+def test_packets_lost(tmp_path):
+    pkts = synthetic_approach(KARB)
+    kept = [p for i, p in enumerate(pkts) if i % 7 != 3]
+    events, link, record, _ = drive(kept, tmp_path)
+    assert link.stats.lost == len(pkts) - len(kept)
+    online = assert_same_as_offline(events, record)
+    assert online[0].status == "satisfied"  # 1 in 7 lost at 5 Hz is no gap
+
+
+def test_packets_duplicated(tmp_path):
+    pkts = synthetic_approach(KARB)
+    doubled = [q for i, p in enumerate(pkts) for q in ([p, p] if i % 5 == 0 else [p])]
+    events, link, record, _ = drive(doubled, tmp_path)
+    assert link.stats.duplicates == len(doubled) - len(pkts)
+    assert_same_as_offline(events, record)
+
+
+def test_packets_reordered(tmp_path):
+    pkts = synthetic_approach(KARB)
+    swapped = list(pkts)
+    for i in range(10, len(swapped) - 1, 9):
+        swapped[i], swapped[i + 1] = swapped[i + 1], swapped[i]
+    events, link, record, _ = drive(swapped, tmp_path)
+    assert link.stats.reordered >= 10 and link.stats.lost == 0
+    assert_same_as_offline(events, record)
+
+
+def test_burst_after_a_stall(tmp_path):
+    pkts = synthetic_approach(KARB)
+    k = len(pkts) // 2
+    # a 1.5 s stall, then what the radio buffered arrives at once
+    schedule = pkts[:k] + [("sleep", 1.5)] + pkts[k:]
+    events, link, record, _ = drive(schedule, tmp_path)
+    stale = [e for e in events if isinstance(e, Stale)]
+    assert stale and any(e.gap_marked for e in stale)
+    online = assert_same_as_offline(events, record)
+    assert online[0].status == "unknown"  # never satisfied over the stall
+
+
+def test_link_silent_for_seconds_goes_unknown_not_satisfied(tmp_path):
+    pkts = synthetic_approach(KARB)
+    k = len(pkts) // 3
+    events, link, record, _ = drive(pkts[:k] + [("sleep", 2.0)] + pkts[k:], tmp_path)
+    stale = [e for e in events if isinstance(e, Stale)]
+    assert [e.gap_marked for e in stale][:2] == [False, True]  # stale first, then a gap
+    online = assert_same_as_offline(events, record)
+    assert [v.status for v in online[:6]] == ["unknown"] * 6
+    assert "silent" in online[0].reason
+
+
+def test_sender_restarting(tmp_path):
+    first = synthetic_approach(KARB)
+    # the router restarts: a new UDP port and sequence numbers from 0 again
+    k = len(first) // 2
+    second = synthetic_approach(KARB, seq_start=-k)  # packet k is number 0 of the new sender
+    events, link, record, _ = drive(first[:k] + [("restart",)] + second[k:], tmp_path)
+    assert link.stats.restarts == 1
+    assert link.stats.lost == 0  # the jump in sequence numbers is not counted as loss
+    online = assert_same_as_offline(events, record)
+    assert online[0].status == "satisfied"
+
+
+def test_garbage_bytes_counted_and_skipped(tmp_path):
+    rnd = random.Random(3)
+    pkts = synthetic_approach(KARB)
+    schedule = []
+    for i, p in enumerate(pkts):
+        schedule.append(p)
+        if i % 25 == 7:
+            schedule.append(("raw", bytes(rnd.randrange(256) for _ in range(rnd.randrange(5, 60)))))
+        if i % 40 == 11:  # a packet with a corrupted payload byte (bad CRC)
+            bad = bytearray(p)
+            bad[12] ^= 0x55
+            schedule.append(("raw", bytes(bad)))
+    events, link, record, _ = drive(schedule, tmp_path)
+    assert link.stats.bad_data > 0
+    online = assert_same_as_offline(events, record)
+    assert online[0].status == "satisfied"
+
+
+def test_real_f3a_flight_replayed(tmp_path):
+    strip = runway_from_file(os.path.join(ROOT, "flights", "f3a_strip.toml"))
+    recs = tlog_packets(F3A_TLOG, 597.0, 620.0)  # the last 16 s of the approach and the roll-out
+    events, link, record, _ = drive([p for _, p in recs], tmp_path, runway=strip, vso=8.0,
+                                    pace_s=(recs[-1][0] - recs[0][0]) / len(recs) / 8)
+    assert link.stats.packets == len(recs) and link.stats.lost == 0
+    assert any(isinstance(e, Established) for e in events)
+    assert_same_as_offline(events, record, runway=strip, vso=8.0)
+
+
+def test_cli_live_session_with_alert(tmp_path, capsys):
+    from specmon.cli import main
+
+    port = free_port()
+    pkts = synthetic_approach(KARB, dw=SINK)
+    sender = MavlinkSender(port, pkts, pace_s=PACE)
+    sender.start()
+    record, report = tmp_path / "rec.tlog", tmp_path / "r.json"
+    try:
+        rc = main(["live", f"udp:127.0.0.1:{port}", "--runway", "KARB/06", "--vso", "48kt", "--max-gap", "1",
+                   "--record", str(record), "--json", str(report), "--alert", "--plain", "--duration", "8",
+                   "--stale-after", "0.5", "--vanish-after", "2"])
+    finally:
+        sender.stop()
+    out = capsys.readouterr().out
+    assert rc == 1
+    assert "established on KARB/06" in out and "VIOLATED at x=" in out
+    texts = [m.text for m in sender.received if m.get_type() == "STATUSTEXT"]
+    assert texts and all(t.startswith("specmon:") for t in texts) and any("violated" in t for t in texts)
+    import json
+
+    doc = json.loads(report.read_text())
+    flights = doc["flights"]
+    assert flights and flights[0]["approaches"][0]["verdicts"][0]["status"] == "violated"
+    # the recording is the stream: the offline check on it agrees
+    assert statuses(offline(record, vso=48 * 0.514444))[0] == ("phi", "violated")
