@@ -175,3 +175,12 @@ def test_not_dataflash(tmp_path):
     with pytest.raises(InputError, match="not a DataFlash log"):
         dataflash.read(p)
     assert not dataflash.sniff_bin(p.read_bytes())
+
+
+def test_registry_detects_bin_and_text(real, tmp_path):
+    import adapters
+
+    assert adapters.detect_format(BIN) == "bin"
+    p = _write(tmp_path, "flight.log", synthetic_log())
+    assert adapters.detect_format(p) == "log"
+    assert len(adapters.read_tracks(p)[0]) == 50

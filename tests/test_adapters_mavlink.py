@@ -229,3 +229,14 @@ def test_not_a_file_and_empty(tmp_path):
         mavlink_log.read(tmp_path / "missing.tlog")
     with pytest.raises(InputError, match="empty file"):
         mavlink_log.read(_write(tmp_path, "empty.tlog", b""))
+
+
+def test_registry_detects_and_reads_tlog(tmp_path, real):
+    import adapters
+
+    assert adapters.detect_format(TLOG) == "tlog"
+    traces = adapters.read_tracks(TLOG)
+    assert len(traces) == 1 and len(traces[0]) == len(real)
+    # a MAVLink 1 log, named anything, is found by content
+    p = _write(tmp_path, "telemetry.raw", _records(_flight(), version=1))
+    assert adapters.detect_format(p) == "tlog"

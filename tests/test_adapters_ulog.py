@@ -156,3 +156,10 @@ def test_not_a_ulog(tmp_path):
     with pytest.raises(InputError, match="not a ULog file"):
         ulog.read(p)
     assert ulog.sniff(ULG.read_bytes()[:64]) and not ulog.sniff(p.read_bytes())
+
+
+def test_registry_detects_ulog(trace):
+    import adapters
+
+    assert adapters.detect_format(ULG) == "ulg"
+    assert len(adapters.read_tracks(ULG)[0]) == len(trace)
