@@ -63,11 +63,14 @@ class Head:
 
     @property
     def first_line(self) -> str:
-        if self.text is None:
-            return ""
-        for line in self.text.splitlines():
-            if line.strip():
-                return line.strip()
+        text, start = self.text or "", 0
+        while start < len(text):  # not splitlines(): sniffers call this on 64 KiB heads
+            end = text.find("\n", start)
+            end = len(text) if end < 0 else end
+            line = text[start:end].strip()
+            if line:
+                return line
+            start = end + 1
         return ""
 
 

@@ -69,48 +69,48 @@ class Table:
     header_line: int = 1
 
 
-def read_csv_text(text: str, path: str, skip_lines: int = 0, delimiter: str | None = None) -> Table:
-    """Parse CSV text (header on line ``skip_lines + 1``); rows keep their file line numbers.
+def read_csv_text(text: str, path: str, delimiter: str | None = None) -> Table:
+    """Parse CSV text (header on line 1); rows keep their file line numbers.
 
     A last line cut short (no end of line and fewer fields than the header, or an open
     quote) is left out with a finding; blank lines are skipped but counted.
     """
-    all_lines = text.splitlines(keepends=True)
-    body = all_lines[skip_lines:]
-    if not body or not body[0].strip():
-        raise InputError("empty file: no header line" if not text.strip() else "no header line",
-                         source=path, where=f"line {skip_lines + 1}")
-    sep = delimiter or _sniff_delimiter(body[0])
-    header = next(csv.reader([body[0]], delimiter=sep))
+    stripped = text.lstrip("\r\n\t ")
+    if not stripped:
+        raise InputError("empty file: no header line", source=path, where="line 1")
+    if len(stripped) != len(text):
+        raise InputError("no header line (the file starts with a blank line)", source=path, where="line 1")
+    header_end = text.find("\n")
+    header_line = text if header_end < 0 else text[:header_end]
+    sep = delimiter or _sniff_delimiter(header_line)
+    header = next(csv.reader([header_line], delimiter=sep))
     findings: list[Finding] = []
-    last = body[-1]
-    if len(body) > 1 and not last.endswith(("\n", "\r")) and _is_cut(last, len(header), sep):
-        n = skip_lines + len(body)
-        findings.append(Finding(
-            "truncated", f"line {n} is cut short (the file ends inside it); it was not read",
-            severity="warning"))
-        body = body[:-1]
-    if len(body) < 2 or not any(b.strip() for b in body[1:]):
-        raise InputError("no samples: the file has a header but no data rows", source=path,
-                         where=f"line {skip_lines + 2}")
+    if header_end >= 0 and not text.endswith(("\n", "\r")):
+        last_start = text.rfind("\n") + 1
+        if last_start > header_end and _is_cut(text[last_start:], len(header), sep):
+            n = text.count("\n", 0, last_start) + 1
+            findings.append(Finding(
+                "truncated", f"line {n} is cut short (the file ends inside it); it was not read",
+                severity="warning"))
+            text = text[:last_start]
+    if header_end < 0 or not text[header_end:].strip():
+        raise InputError("no samples: the file has a header but no data rows", source=path, where="line 2")
     try:
-        frame = pd.read_csv(io.StringIO("".join(body)), sep=sep, skip_blank_lines=False,
+        frame = pd.read_csv(io.StringIO(text), sep=sep, skip_blank_lines=False,
                             # text, not numbers ("440185" is an address); object is faster than
                             # pandas 3's arrow strings for these small tables
                             dtype={c: object for c in ("icao24", "callsign", "squawk", "Callsign")
                                    if c in header})
     except pd.errors.ParserError as exc:
-        problem, line = _parser_message(exc, skip_lines)
+        problem, line = _parser_message(exc)
         raise InputError(f"not a well-formed CSV table: {problem}", source=path,
                          where=f"line {line}" if line else None) from None
-    except UnicodeDecodeError as exc:  # pragma: no cover - text is already decoded
-        raise InputError(f"not text: {exc}", source=path) from None
-    lines = np.arange(len(frame), dtype=np.int64) + skip_lines + 2
+    lines = np.arange(len(frame), dtype=np.int64) + 2
     blank = frame.isna().all(axis=1).to_numpy()
-    if blank.any():
+    if blank.any():  # blank lines read as all-missing rows: they keep the count right, then go
         frame, lines = frame[~blank].reset_index(drop=True), lines[~blank]
     frame.columns = [str(c).strip() for c in frame.columns]
-    return Table(frame, lines, findings, header_line=skip_lines + 1)
+    return Table(frame, lines, findings, header_line=1)
 
 
 def _sniff_delimiter(header: str) -> str:
@@ -129,13 +129,13 @@ def _is_cut(line: str, n_fields: int, sep: str) -> bool:
     return 0 < len(row) < n_fields
 
 
-def _parser_message(exc: Exception, skip_lines: int) -> tuple[str, int | None]:
+def _parser_message(exc: Exception) -> tuple[str, int | None]:
     """pandas' tokenizer message without its prefix, and the file line it names."""
     text = " ".join(str(exc).split()).replace("Error tokenizing data. C error: ", "")
     match = re.search(r"\bline (\d+)", text)
     if not match:
         return text, None
-    line = int(match.group(1)) + skip_lines
+    line = int(match.group(1))
     return re.sub(r" in line \d+", "", text), line
 
 
@@ -173,14 +173,14 @@ def posix_time(values: pd.Series, lines: np.ndarray, column: str, path: str) -> 
         return _stamps_to_seconds(pd.to_datetime(values, utc=True))
     if pd.api.types.is_numeric_dtype(values.dtype):
         return scale_epoch(values.to_numpy(dtype=float, na_value=np.nan))
-    text = values.astype("string").str.strip()
-    first = text.dropna()
-    if len(first) and _NUMBER.fullmatch(str(first.iloc[0])):  # numbers with a stray text among them
+    first = first_text(values)
+    if first is not None and _NUMBER.fullmatch(first):  # numbers with a stray text among them
         return scale_epoch(numeric(values, lines, f"column {column!r}", path, "POSIX seconds"))
     try:  # the fast path: every value a well-formed ISO 8601 time
-        return _stamps_to_seconds(pd.to_datetime(text, utc=True, format="ISO8601"))
+        return _stamps_to_seconds(pd.to_datetime(values, utc=True, format="ISO8601"))
     except (ValueError, TypeError):
         pass
+    text = values.astype("string").str.strip()
     stamps = pd.to_datetime(text, utc=True, format="ISO8601", errors="coerce")
     bad = stamps.isna() & text.notna() & (text != "")
     if bad.any():
