@@ -166,8 +166,9 @@ def opensky_messages(path: str, dt: float = 0.0, dlat: float = 0.0, dlon: float 
     """(time, SbsMessage) of a real OpenSky flight, optionally shifted in time and position."""
     from adapters.sbs import state_vector_messages
 
-    d = pd.read_csv(path)
-    t = pd.to_datetime(d["timestamp"], utc=True).astype("int64").to_numpy() / 1e9 + dt
+    d = pd.read_csv(path, dtype={"icao24": str, "callsign": str})
+    stamps = pd.to_datetime(d["timestamp"], utc=True)
+    t = (stamps - pd.Timestamp(0, tz="UTC")).dt.total_seconds().to_numpy() + dt
     out = []
     for i, row in enumerate(d.itertuples(index=False)):
         def val(v):
