@@ -133,7 +133,8 @@ def _to_rtamt(node: ast.AST) -> str:
     if isinstance(node, ast.Name):
         return node.id
     if isinstance(node, ast.UnaryOp):
-        return f"(-{_to_rtamt(node.operand)})" if isinstance(node.op, ast.USub) else _to_rtamt(node.operand)
+        # rtamt's grammar has '-' only before a literal; -1.0 * a is -a exactly
+        return f"(-1.0 * {_to_rtamt(node.operand)})" if isinstance(node.op, ast.USub) else _to_rtamt(node.operand)
     if isinstance(node, ast.BinOp):
         sym = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}.get(type(node.op))
         if sym is None:
