@@ -87,8 +87,12 @@ def read(path: str) -> list[Trace]:
         require_columns(table, ["timestamp", "latitude", "longitude", "altitude"], path,
                         "OpenSky/traffic state vectors (or time, lat, lon, baroaltitude)")
     time_column, signals = CONVENTIONS[conv]
+    meta = {"convention": conv}
+    if signals[S.ALT_GEOMETRIC].name in table.frame:
+        # ADS-B's GNSS height is height above the WGS84 ellipsoid, not above mean sea level
+        meta["alt_geometric_reference"] = "WGS84 ellipsoid"
     return traces_from_table(table, path, "opensky", time_column, signals, TEXT,
-                             alt_datum="pressure", meta={"convention": conv})
+                             alt_datum="pressure", meta=meta)
 
 
 def _is_parquet(path: str) -> bool:

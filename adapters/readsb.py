@@ -139,6 +139,10 @@ def trace_from_document(doc: dict, path: str, findings: list[Finding]) -> Trace:
     flags_int = np.where(np.isfinite(flags), flags, 0).astype(np.int64)
     geom_flag = (flags_int & FLAG_GEOM_ALT) > 0
     alt_geom_ft = field(10, "geometric altitude", "ft")
+    if 8 in rows:  # the 9-field layout has no geometric altitude field; the details object may
+        from_details = [d.get("alt_geom") if isinstance(d, dict) else None for d in rows[8]]
+        from_details = pd.to_numeric(pd.Series(from_details, dtype=object), errors="coerce").to_numpy(float)
+        alt_geom_ft = np.where(np.isnan(alt_geom_ft), from_details, alt_geom_ft)
     # An altitude flagged geometric is not a pressure altitude: it goes to alt_geometric
     # (where the entry has no separate geometric altitude) and leaves alt unknown.
     alt_geom_ft = np.where(geom_flag & np.isnan(alt_geom_ft), alt_ft, alt_geom_ft)

@@ -60,6 +60,8 @@ def test_fields_follow_the_documented_layout():
         assert row["line"] == i + 1
         if len(e) > 9:
             assert row["alt_geometric"] == pytest.approx(e[10] * FT)
+        elif e[8] and "alt_geom" in e[8]:
+            assert row["alt_geometric"] == pytest.approx(e[8]["alt_geom"] * FT)  # from the details object
         else:
             assert np.isnan(row["alt_geometric"])
     assert trace.meta["leg_starts"] == [1]
@@ -157,3 +159,14 @@ def test_missing_timestamp_is_an_error(tmp_path):
     path.write_text(json.dumps(d))
     with pytest.raises(InputError, match="timestamp"):
         adapters.read_tracks(path, format="readsb")
+
+
+def test_the_details_object_gives_the_geometric_altitude_of_a_nine_field_entry(tmp_path):
+    d = doc()
+    assert len(d["trace"][5]) == 9
+    d["trace"][5][8] = {"type": "adsb_icao", "alt_geom": 3800, "baro_rate": -640}
+    path = tmp_path / "details.json"
+    path.write_text(json.dumps(d))
+    [trace] = adapters.read_tracks(path)
+    assert trace.data["alt_geometric"].iloc[5] == pytest.approx(3800 * FT)
+    assert np.isnan(adapters.read_tracks(PLAIN)[0].data["alt_geometric"].iloc[5])
