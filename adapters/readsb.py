@@ -158,7 +158,7 @@ def trace_from_document(doc: dict, path: str, findings: list[Finding]) -> Trace:
         S.GROUNDSPEED: field(4, "ground speed", "kt") * KT,
         # on ground readsb gives the true heading here, not the track; on a runway the two agree
         S.TRACK: field(5, "track", "deg"),
-        # barometric or geometric rate (flag 4): they differ by far less than ADS-B's 64 ft/min step
+        # barometric or geometric rate (flag 4) share this column; meta counts the geometric ones
         S.VERTICAL_RATE: field(7, "vertical rate", "ft/min") * FPM,
         S.ONGROUND: onground if onground.isna().any() else onground.astype(bool),
     }
@@ -195,6 +195,7 @@ def _meta(doc: dict, rows: pd.DataFrame, flags: np.ndarray, lines: np.ndarray) -
     meta = {"timestamp": float(doc["timestamp"]),
             "leg_starts": [int(x) for x in lines[(flags & FLAG_NEW_LEG) > 0]],
             "stale_positions": int(((flags & FLAG_STALE) > 0).sum()),
+            "geometric_vertical_rates": int(((flags & FLAG_GEOM_RATE) > 0).sum()),
             # ADS-B's GNSS height is above the WGS84 ellipsoid (readsb: alt_geom), not MSL
             "alt_geometric_reference": "WGS84 ellipsoid"}
     if 9 in rows:
