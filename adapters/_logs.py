@@ -27,24 +27,28 @@ VELOCITY_NOTE_GROUND = ("no attitude in the log: u, v, w will be the runway-fram
 
 
 @contextlib.contextmanager
-def quiet() -> Iterator[None]:
-    """pymavlink's readers print 'bad header' lines, some from its C indexer straight to file
-    descriptors 1 and 2: silence both levels while a reader runs (restored afterwards)."""
+def quiet(fd_level: bool = False) -> Iterator[None]:
+    """Keep pymavlink's and pyulog's prints ('bad header ...', 'File corruption ...') off the
+    terminal: library code must not print.  pymavlink's compiled DataFlash indexer writes to
+    file descriptors 1 and 2 directly, so ``fd_level`` also points those at /dev/null for the
+    duration (restored afterwards; only the DataFlash reader asks for it, since it silences
+    every thread of the process meanwhile)."""
     sink = io.StringIO()
-    saved = []
+    saved: list[tuple[int, int]] = []
     try:
-        for fd in (1, 2):
+        if fd_level:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            devnull = os.open(os.devnull, os.O_WRONLY)
             try:
-                saved.append((fd, os.dup(fd)))
-            except OSError:
-                continue
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        try:
-            for fd, _ in saved:
-                sys.stdout.flush() if fd == 1 else sys.stderr.flush()
-                os.dup2(devnull, fd)
-        finally:
-            os.close(devnull)
+                for fd in (1, 2):
+                    try:
+                        saved.append((fd, os.dup(fd)))
+                        os.dup2(devnull, fd)
+                    except OSError:
+                        continue
+            finally:
+                os.close(devnull)
         with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
             yield
     finally:
@@ -138,6 +142,14 @@ def overrun(starts, lengths, file_size: int) -> int | None:
     starts = np.asarray(starts, dtype=np.int64)
     over = np.flatnonzero(starts + np.asarray(lengths, dtype=np.int64) > file_size)
     return int(starts[over].min()) if len(over) else None
+
+
+def split_tail(stretches: list[Stretch], file_size: int, max_record: int) -> tuple[list[Stretch], int | None]:
+    """An undecoded stretch at the very end, shorter than one record, is a record cut off by
+    truncation (the readers' indexers do not even look at it), not corruption."""
+    if stretches and stretches[-1].end >= file_size and stretches[-1].size < max_record:
+        return stretches[:-1], stretches[-1].start
+    return stretches, None
 
 
 def regions(stretches: list[Stretch], join_within: int = 512) -> list[list[Stretch]]:

@@ -86,7 +86,7 @@ def read(path, gps_instance: int = 0, **_options) -> list[Trace]:
 def _read_binary(source: str, size: int, gps_instance: int) -> Trace:
     from pymavlink import DFReader
 
-    with _logs.quiet():
+    with _logs.quiet(fd_level=True):
         try:
             conn = DFReader.DFReader_binary(source, zero_time_base=False)
         except Exception as exc:  # struct.error, IndexError, KeyError on a broken header
@@ -102,9 +102,11 @@ def _read_binary(source: str, size: int, gps_instance: int) -> Trace:
         times = _times_of(rows, starts)
         t_before = lambda ofs: _nearest_time(times, starts, ofs, before=True)  # noqa: E731
         t_after = lambda ofs: _nearest_time(times, starts, ofs, before=False)  # noqa: E731
-        quality += _logs.stretch_findings(_logs.uncovered(starts, lengths, size), t_before, t_after,
-                                          "DataFlash message")
+        stretches, tail = _logs.split_tail(_logs.uncovered(starts, lengths, size), size,
+                                           int(lengths.max()) if len(lengths) else 256)
+        quality += _logs.stretch_findings(stretches, t_before, t_after, "DataFlash message")
         cut = _logs.overrun(starts, lengths, size)
+        cut = tail if cut is None else cut
         if cut is not None:
             quality.append(_logs.truncation_finding(cut, size, "DataFlash message", t_before(cut)))
         for mtype in rows:
@@ -291,7 +293,8 @@ def _trace(rows, counts: Counter, quality: list[Finding], source: str, fmt: str,
         quality.append(Finding("source", "no POS messages: positions from GPS (GNSS)", severity="info"))
     else:
         seen = ", ".join(f"{k} ×{n}" for k, n in counts.most_common()) or "none of POS, GPS, ATT, BARO"
-        raise InputError(f"no position messages (POS, or GPS with a 3D fix) in the log; it has {seen}",
+        damage = "".join(f"; {f.message}" for f in quality if f.kind in ("truncated", "corrupt"))
+        raise InputError(f"no position messages (POS, or GPS with a 3D fix) in the log; it has {seen}{damage}",
                          source)
     t = base["t"].to_numpy(dtype=float)
     d = pd.DataFrame({S.TIME: t, S.LAT: base["lat"].to_numpy(float), S.LON: base["lon"].to_numpy(float),

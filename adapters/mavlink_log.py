@@ -36,6 +36,7 @@ from . import _logs
 FORMAT = "tlog"
 WANTED = ["HEARTBEAT", "GLOBAL_POSITION_INT", "GPS_RAW_INT", "ATTITUDE", "VFR_HUD", "BAD_DATA"]
 POSITION_TYPES = ("GLOBAL_POSITION_INT", "GPS_RAW_INT")
+MAX_RECORD = 8 + 12 + 255 + 13  # timestamp + MAVLink 2 header/CRC + payload + signature
 MAV_AUTOPILOT_INVALID = 8  # a ground station's or a peripheral's heartbeat
 ATTITUDE_MAX_GAP_S = 0.5
 AIR_DATA_MAX_GAP_S = 1.5
@@ -50,7 +51,7 @@ def sniff(head) -> bool:
     ofs = 0
     for _ in range(2):
         if len(head) < ofs + 10:
-            return ofs > 0 and len(head) == ofs  # a one-record file
+            return ofs > 0  # one good record, then the end of a short (or truncated) file
         tusec = int.from_bytes(head[ofs:ofs + 8], "big")
         marker, plen = head[ofs + 8], head[ofs + 9]
         if marker not in (0xFD, 0xFE) or not _EPOCH_2000_US <= tusec <= _EPOCH_2100_US:
@@ -108,8 +109,9 @@ def read(path, sysid: int | None = None, dialect: str = "ardupilotmega", **_opti
     if not systems:
         counts = Counter({mtype: len(v) for (sid, mtype), v in rows.items()})
         seen = ", ".join(f"{k} ×{n}" for k, n in counts.most_common()) or "no decodable MAVLink message"
+        damage = "".join(f"; {f.message}" for f in quality if f.kind in ("truncated", "corrupt"))
         raise InputError(f"no position messages (GLOBAL_POSITION_INT or GPS_RAW_INT) in the log; "
-                         f"it has {seen}", source)
+                         f"it has {seen}{damage}", source)
     if sysid is not None:
         if sysid not in systems:
             raise InputError(f"no positions from system {sysid} in the log; systems with positions: "
@@ -225,8 +227,10 @@ def _file_findings(index: _Index | None, size: int, bad_data, source: str) -> li
             ids = ", ".join(str(i) for i in sorted(unknown))
             out.append(Finding("dialect", f"{sum(unknown.values())} packets with message ids {ids} "
                                           f"unknown to the dialect; skipped", severity="info"))
+        corrupt, tail = _logs.split_tail(corrupt, size, MAX_RECORD)
         out.extend(_logs.stretch_findings(corrupt, index.time_before, index.time_after, "tlog record"))
         cut = _logs.overrun(index.offsets, index.lengths, size)
+        cut = tail if cut is None else cut
         if cut is not None:
             out.append(_logs.truncation_finding(cut, size, "tlog record", index.time_before(cut)))
     if bad_data:

@@ -184,3 +184,16 @@ def test_registry_detects_bin_and_text(real, tmp_path):
     p = _write(tmp_path, "flight.log", synthetic_log())
     assert adapters.detect_format(p) == "log"
     assert len(adapters.read_tracks(p)[0]) == 50
+
+
+def test_damage_is_reported_not_printed(real, tmp_path, capfd):
+    """pymavlink's indexer prints a line per bad byte (to the file descriptors, from C);
+    the reader keeps the terminal clean and reports the damage as one finding instead."""
+    data = bytearray(BIN.read_bytes())
+    data[300_000:300_500] = bytes(500)
+    p = tmp_path / "zeros.bin"
+    p.write_bytes(bytes(data))
+    tr = dataflash.read(p)[0]
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+    assert [f.kind for f in tr.quality].count("corrupt") == 1

@@ -240,3 +240,12 @@ def test_registry_detects_and_reads_tlog(tmp_path, real):
     # a MAVLink 1 log, named anything, is found by content
     p = _write(tmp_path, "telemetry.raw", _records(_flight(), version=1))
     assert adapters.detect_format(p) == "tlog"
+
+
+def test_a_log_cut_after_its_first_record(tmp_path):
+    """Only a heartbeat, then the first byte of the next record: detected, and the error
+    says both what is missing and that the file is truncated."""
+    p = _write(tmp_path, "short.tlog", _records(_flight())[:30])
+    assert mavlink_log.sniff(p.read_bytes())
+    with pytest.raises(InputError, match=r"no position messages .* HEARTBEAT ×1; the file ends inside a tlog record"):
+        mavlink_log.read(p)
