@@ -306,7 +306,8 @@ def _broken(trace, *arrays: np.ndarray) -> list[np.ndarray]:
 
 def _shade_gaps(ax, spans) -> None:
     for i, (a, b) in enumerate(spans):
-        ax.axvspan(min(a, b), max(a, b), color="#8c959f", alpha=0.25, lw=0, label="gap in the data" if i == 0 else None)
+        ax.axvspan(min(a, b), max(a, b), facecolor="none", edgecolor="#8c959f", hatch="///", lw=0,
+                   label="gap in the data" if i == 0 else None)
 
 
 def _mark_violations(ax, x, y, margin, v: Verdict | None) -> None:
@@ -314,11 +315,14 @@ def _mark_violations(ax, x, y, margin, v: Verdict | None) -> None:
         bad = np.asarray(margin) < 0
         if bad.any():
             ax.scatter(x[bad], y[bad], s=9, color=COLOURS[VIOLATED], zorder=5, label="violation")
-    if v is not None:
+    if v is not None:  # each violation interval as a red band along the bottom of the panel
         for i in v.intervals:
             if C.finite(i.x_start) and C.finite(i.x_end):
-                ax.axvspan(min(i.x_start, i.x_end), max(i.x_start, i.x_end), color=COLOURS[VIOLATED],
-                           alpha=0.08, lw=0)
+                lo, hi = min(i.x_start, i.x_end), max(i.x_start, i.x_end)
+                if hi - lo < 1e-9:  # one sample: give it a visible width
+                    span = abs(float(np.nanmax(x) - np.nanmin(x))) or 1.0
+                    lo, hi = lo - 0.002 * span, hi + 0.002 * span
+                ax.axvspan(lo, hi, ymin=0.0, ymax=0.045, color=COLOURS[VIOLATED], alpha=0.85, lw=0)
 
 
 def spec_figure(a: ApproachResult):
@@ -452,9 +456,10 @@ def profile_figure(a: ApproachResult):
         ax_h.plot(xs, -half, color="#2da44e", lw=0.8)
     if yf is not None:
         ax_h.plot(*_broken(full, xf, yf), color="#8c959f", lw=0.9, label="approach")
-        # scaled to the track, not to the cone (hundreds of metres wide far out), so that
-        # the deviations a pilot cares about are visible; the cone edges may leave the plot
-        ylim = max(ylim, 1.5 * float(np.nanmax(np.abs(yf), initial=0.0)))
+        # scaled to the track near the window, not to the cone (hundreds of metres wide far
+        # out) nor to the intercept, so that the deviations that are judged stay visible
+        near = xf <= 2.0 * (float(xw[0]) if len(xw) else np.inf)
+        ylim = max(ylim, 1.5 * float(np.nanmax(np.abs(yf[near]), initial=0.0)))
     if len(xw) and a.trace.has(S.Y):
         ax_h.plot(*_broken(a.trace, xw, a.trace[S.Y]), color="#0550ae", lw=1.8, label="judged window")
         p4 = _verdict(a, "phi4")
