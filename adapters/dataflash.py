@@ -31,7 +31,7 @@ from specmon.trace import Finding, Trace
 
 from . import _logs
 
-WANTED = ["POS", "GPS", "ATT", "BARO", "ARSP", "CTUN", "IMU"]
+WANTED = ["POS", "GPS", "ATT", "BARO", "ARSP", "CTUN", "IMU", "MSG"]
 BINARY_MAGIC = b"\xa3\x95"
 BARO_ALT = "baro_alt"  # extra column: m above the barometer's calibration point
 ATTITUDE_MAX_GAP_S = 0.5
@@ -250,6 +250,11 @@ def _collect(conn, gps_instance: int, offset_of) -> tuple[dict[str, list[dict]],
         if msg is None:
             break
         mtype = msg.get_type()
+        if mtype == "MSG":  # the firmware banner, e.g. "ArduPlane V4.3.5 (...)", names the vehicle
+            text = str(getattr(msg, "Message", ""))
+            if text.startswith("Ardu") and "MSG" not in rows:
+                rows["MSG"].append({"t": msg._timestamp, "line": offset_of(msg), "text": text})
+            continue
         counts[mtype] += 1
         inst = getattr(msg, "I", 0)
         if mtype in ("GPS", "BARO", "ARSP", "IMU") and inst != (gps_instance if mtype == "GPS" else 0):
@@ -343,4 +348,8 @@ def _trace(rows, counts: Counter, quality: list[Finding], source: str, fmt: str,
     meta = {"position_source": position_source, "message_counts": dict(counts),
             "time_basis": "POSIX s (GPS week/ms clock)" if posix else f"s since boot ({clock})",
             "line_basis": line_basis, **notes}
-    return _logs.make_trace(d, source, fmt, {}, meta, quality)
+    aircraft = {}
+    if frames.get("MSG") is not None:
+        banner = str(frames["MSG"]["text"].iloc[0])
+        aircraft = {"type": banner.split()[0], "autopilot": "ARDUPILOTMEGA", "firmware": banner}
+    return _logs.make_trace(d, source, fmt, aircraft, meta, quality)

@@ -178,6 +178,7 @@ def _trace(topics: dict, log, quality: list[Finding], source: str) -> Trace:
         notes["altitude_note"] = "alt = vehicle_global_position.alt (estimator, m AMSL)"
     elif gnss is not None and len(gnss["timestamp"]):
         t = gnss["timestamp"].astype(np.int64)
+        # PX4 up to v1.13: lat/lon 1e-7 deg, alt mm; from v1.14: latitude_deg, altitude_msl_m
         lat = _array(gnss, "lat") if "lat" in gnss else _array(gnss, "latitude_deg") * 1e7
         lon = _array(gnss, "lon") if "lon" in gnss else _array(gnss, "longitude_deg") * 1e7
         alt = _array(gnss, "alt") * 1e-3 if "alt" in gnss else _array(gnss, "altitude_msl_m")
@@ -222,8 +223,11 @@ def _trace(topics: dict, log, quality: list[Finding], source: str) -> Trace:
         d[S.AIRSPEED] = _logs.onto(tb, air["timestamp"] * 1e-6, _array(air, "true_airspeed_m_s"),
                                    AIR_DATA_MAX_GAP_S)
         notes["airspeed_note"] = f"airspeed = {air_name}.true_airspeed_m_s"
-    if gnss is not None and position_source == "vehicle_global_position" and "alt" in gnss:
-        d[S.ALT_GEOMETRIC] = _logs.onto(tb, gnss["timestamp"] * 1e-6, _array(gnss, "alt") * 1e-3, 1.0)
+    if gnss is not None and position_source == "vehicle_global_position" and (
+            "alt" in gnss or "altitude_msl_m" in gnss):
+        # PX4 up to v1.13: alt (mm); from v1.14 sensor_gps: altitude_msl_m (m)
+        galt = _array(gnss, "alt") * 1e-3 if "alt" in gnss else _array(gnss, "altitude_msl_m")
+        d[S.ALT_GEOMETRIC] = _logs.onto(tb, gnss["timestamp"] * 1e-6, galt, 1.0)
         notes["altitude_note"] += f"; alt_geometric = {gnss_name}.alt (GNSS, m MSL)"
     d[S.LINE] = np.arange(1, len(d) + 1)
     notes["velocity_note"] = (_logs.add_body_velocity(d, *vned, source="vehicle_local_position vx/vy/vz")

@@ -47,6 +47,8 @@ def synthetic_log(n: int = 50) -> list[str]:
         "FMT, 132, 39, IMU, QBffffff, TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ",
         "FMT, 133, 20, BARO, QBff, TimeUS,I,Alt,Press",
         "FMT, 134, 20, ARSP, QBff, TimeUS,I,Airspeed,DiffPress",
+        "FMT, 136, 75, MSG, QZ, TimeUS,Message",
+        "MSG, 9000000, ArduPlane V4.3.5 (0a1b2c3d)",
     ]
     for i in range(n):
         us = 10_000_000 + 100_000 * i
@@ -110,13 +112,15 @@ def test_attitude_rates_air_data_and_instances(tmp_path):
     assert "body-frame" in tr.meta["velocity_note"]
     # GPS week 2274 + GMS -> POSIX time
     assert d["time"].iloc[0] == pytest.approx(GPS_EPOCH + 2274 * 604800 + 300_000.0, abs=0.01)
+    assert tr.aircraft == {"type": "ArduPlane", "autopilot": "ARDUPILOTMEGA",
+                           "firmware": "ArduPlane V4.3.5 (0a1b2c3d)"}
     other = dataflash.read(tmp_path / "synthetic.log", gps_instance=1)[0]
     assert other.data["lat"].iloc[0] == pytest.approx(40.0)
 
 
 def test_ctun_airspeed_when_no_arsp(tmp_path):
     lines = [ln for ln in synthetic_log() if not ln.startswith(("ARSP", "FMT, 134"))]
-    lines.insert(6, "FMT, 135, 20, CTUN, Qfff, TimeUS,NavRoll,Roll,As")
+    lines.insert(6, "FMT, 135, 20, CTUN, Qfff, TimeUS,NavRoll,Roll,As")  # among the FMT lines
     lines += [f"CTUN, {10_000_000 + 100_000 * i}, 0, 0, 18.5" for i in range(50)]
     tr = dataflash.read(_write(tmp_path, "ctun.log", lines))[0]
     assert tr.data["airspeed"].iloc[10] == pytest.approx(18.5)
@@ -155,14 +159,15 @@ def test_corrupted_bin_middle(real, tmp_path):
 
 def test_corrupted_text_lines(tmp_path):
     lines = synthetic_log()
-    lines[20] = "GPS, 1\xff\xfe garbage"
-    lines[21] = "ATT, 123"  # too few fields
+    i = next(k for k, ln in enumerate(lines) if k > 20 and ln.startswith("GPS, ") and ln.split(", ")[2] == "0")
+    lines[i] = "GPS, 1\xff\xfe garbage"  # instance 0: one position sample lost
+    lines[i + 1] = "ATT, 123"  # too few fields
     raw = "\n".join(lines).encode("latin-1") + b"\n"
     p = tmp_path / "bad.log"
     p.write_bytes(raw)
     tr = dataflash.read(p)[0]
     bad = [f for f in tr.quality if f.kind == "corrupt"]
-    assert len(bad) == 1 and "2 lines" in bad[0].message and "lines 21-22" in bad[0].message
+    assert len(bad) == 1 and "2 lines" in bad[0].message and f"lines {i + 1}-{i + 2}" in bad[0].message
     assert len(tr) == 49  # one GPS line lost, the rest read
     # line numbers still point into the original file
     lat_line = tr.data["line"].to_numpy()
