@@ -140,6 +140,11 @@ class Airframe:
         """Place the aircraft at (x, y, h) of ``runway``'s frame, heading down the runway
         axis, descending at ``gamma_deg`` at ``speed_ms``, and trim it there (JSBSim's full
         trim, ``simulation/do_simple_trim = 1``)."""
+        # some models print while their systems start (the 737's UDP input socket, ...)
+        with quiet_stdio():
+            return self._start(runway, x, y, h, speed_ms, gamma_deg, config, wind, seed)
+
+    def _start(self, runway, x, y, h, speed_ms, gamma_deg, config, wind, seed) -> Trim:
         from .glideslope import to_geodetic
 
         fdm = self.fdm
@@ -166,8 +171,7 @@ class Airframe:
         # Flaps and gear are kinematic; JSBSim's trim puts them at their commanded
         # positions at once, so no settling run is needed before the trim.
         try:
-            with quiet_stdio():
-                fdm["simulation/do_simple_trim"] = 1
+            fdm["simulation/do_simple_trim"] = 1
         except self._trim_exc:
             raise TrimError(
                 f"JSBSim could not trim {self.aircraft} at {speed_ms:.1f} m/s on a "

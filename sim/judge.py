@@ -11,16 +11,27 @@ from __future__ import annotations
 
 import numpy as np
 
-from specmon.aircraft import lookup, profile
+from specmon.aircraft import lookup
 from specmon.monitor import Verdict
 from specmon.spec import Spec, load_spec
 from specmon.trace import Trace
 
 
+#: JSBSim model names -> the aircraft profile (ICAO type) whose V_so applies
+JSBSIM_TYPES = {"c310": "C310", "c172p": "C172", "c172r": "C172", "c172x": "C172", "pa28": "PA28",
+                "737": "B738", "A320": "A320"}
+
+
 def vso_of(aircraft: str) -> float:
-    """V_so from the aircraft profiles (c310: the Baron 58's, see specmon/aircraft)."""
-    prof = lookup(aircraft)
-    return (prof or profile("BE58")).vso_mps
+    """V_so from the aircraft profiles (c310: the Baron 58's, see specmon/aircraft); a model
+    without a profile is an InputError asking for ``--vso``."""
+    prof = lookup(JSBSIM_TYPES.get(aircraft, aircraft))
+    if prof is None:
+        from specmon.errors import InputError
+
+        raise InputError(f"no aircraft profile (V_so) for JSBSim model {aircraft!r}; give --vso SPEED",
+                         "--aircraft")
+    return prof.vso_mps
 
 
 def check(trace: Trace, spec: Spec | str = "paper", vso_ms: float | None = None,

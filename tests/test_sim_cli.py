@@ -25,6 +25,10 @@ def parse(*argv):
     (["--wind", "240"], "--wind: expected DIR/SPEED"),
     (["--wind", "240/fast"], "--wind: cannot read"),
     (["--noise", "y=1", "--vision"], "--vision: cannot be combined with --noise"),
+    (["--aircraft", "J3Cub"], "--aircraft: no aircraft profile (V_so) for JSBSim model 'J3Cub'"),
+    (["--speed", "fast"], "--speed: cannot read 'fast'"),
+    (["--x-far", "-5"], "--x-far: x_far must be in (0, 20000]"),
+    (["--aircraft", "ball", "--vso", "40kt"], "--aircraft: JSBSim could not trim ball at 50.0 m/s"),
 ])
 def test_bad_options_are_one_line_errors(argv, message):
     with pytest.raises(InputError) as exc:
@@ -41,6 +45,11 @@ def test_vision_without_the_estimator_is_a_clear_error():
             simcli.run(parse("--vision", "--timeout", "1"))
     else:
         pytest.skip("the vision estimator exists: its own tests cover --vision")
+
+
+def test_a_run_too_short_for_the_window_is_a_clear_error():
+    with pytest.raises(InputError, match="before the monitored window x < 800 m: nothing to judge"):
+        simcli.run(parse("--timeout", "2"))
 
 
 def test_wind_parsing():

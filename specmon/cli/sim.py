@@ -25,6 +25,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--dy", type=float, default=0.0, help="initial lateral deviation at x_far, m (+ left)")
     p.add_argument("--dh", type=float, default=0.0, help="initial height deviation at x_far, m (+ high)")
     p.add_argument("--x-far", type=float, default=2000.0, help="start distance before the threshold, m")
+    p.add_argument("--speed", default="50m/s",
+                   help="approach speed, the trim speed and u_des (default 50 m/s, the paper's; e.g. 70kt)")
     p.add_argument("--noise", action="append", default=[], metavar="STATE=BOUND",
                    help="bounded noise on a state the controllers read (x y h u theta phi psi q); "
                         "BOUND in m, m/s, deg, or a percentage for x and h (x=15%%); repeatable")
@@ -49,6 +51,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--json", type=Path, default=None, metavar="FILE", help="JSON report")
     p.add_argument("--html", type=Path, default=None, metavar="FILE", help="HTML report")
     p.add_argument("--junit", type=Path, default=None, metavar="FILE", help="JUnit XML report")
+    p.add_argument("--replay", type=Path, default=None, metavar="CEX.csv",
+                   help="fly a falsification counterexample (specmon falsify) again and check that its trace "
+                        "is the same byte for byte (--out writes the new one); exit 4 if it differs")
     return p
 
 
@@ -110,6 +115,10 @@ def run(args) -> int:
 
     from ..spec import load_spec
 
+    if args.replay:
+        from .falsify import run_replay
+
+        return run_replay(args.replay, args.out)
     spec = load_spec(args.spec)
     try:
         vso = parse_quantity(args.vso, default_unit="kt") if args.vso else vso_of(args.aircraft)
@@ -117,7 +126,15 @@ def run(args) -> int:
         raise InputError(str(exc), "--vso") from None
     values = spec.values({"V_so": vso})
     h_f = values.get("h_f", 5.0)
-    scenario = Scenario(runway=args.runway, aircraft=args.aircraft, x_far=args.x_far, dy=args.dy,
+    try:
+        speed = parse_quantity(args.speed, default_unit="m/s")
+    except ValueError as exc:
+        raise InputError(str(exc), "--speed") from None
+    if not 5.0 <= speed <= 150.0:
+        raise InputError(f"approach speed must be 5..150 m/s, got {speed:.1f} m/s", "--speed")
+    if not 0.0 < args.x_far <= 20000.0:
+        raise InputError(f"x_far must be in (0, 20000] m, got {args.x_far:g}", "--x-far")
+    scenario = Scenario(runway=args.runway, aircraft=args.aircraft, x_far=args.x_far, dy=args.dy, speed_ms=speed,
                         dh=args.dh, seed=args.seed, wind=parse_wind(args.wind, args.turbulence),
                         timeout_s=args.timeout, h_f=h_f)
     source = state_source(args)
@@ -130,12 +147,18 @@ def run(args) -> int:
     except TrimError as exc:
         raise InputError(str(exc), "--aircraft") from None
     trace = result.trace
+    inside = trace["x"] < scenario.x0
+    if not inside.any():
+        raise InputError(f"the run stopped ({result.stop_reason} at {result.sim_s:.1f} s, x = "
+                         f"{trace['x'][-1]:.0f} m) before the monitored window x < {scenario.x0:g} m: "
+                         f"nothing to judge", "specmon sim")
     flight = check(trace, spec, vso)
     if flight.error:
         raise InputError(flight.error, trace.source)
     verdicts = flight.approaches[0].verdicts
     flight.approaches[0].notes.insert(0, (
-        f"simulated: {scenario.aircraft} (stand-in for the Baron 58), source {source.name}, "
+        f"simulated: {scenario.aircraft}{' (the Baron 58 stand-in)' if scenario.aircraft == 'c310' else ''}, "
+        f"{speed:.1f} m/s approach, source {source.name}, "
         f"stop: {result.stop_reason}, {result.sim_s:.1f} s simulated in {result.wall_s:.2f} s"))
     _print(flight, verdicts, result, online)
     if args.out:
