@@ -168,6 +168,7 @@ class AircraftTrack:
     decided_t: float | None = None
     ground_count: int = 0
     rearm_t: float = -math.inf
+    _gap_cache: tuple | None = None
     counters: dict = field(default_factory=lambda: {"samples": 0, "fed": 0, "duplicate": 0, "backwards": 0,
                                                     "stale_position": 0, "gaps": 0})
 
@@ -193,11 +194,16 @@ class AircraftTrack:
         return pd.DataFrame(rows, columns=_columns(rows))
 
     def max_gap(self, config: LiveConfig) -> float:
+        """As the offline default (3 sampling periods, at least 5 s), on the periods seen so far."""
         if config.max_gap_s is not None:
             return config.max_gap_s
         if not self.dts:
             return MIN_MAX_GAP_S
-        return max(MIN_MAX_GAP_S, 3.0 * float(np.median(self.dts)))
+        n = len(self.dts)
+        if self._gap_cache is None or n != self._gap_cache[0] and (n < 16 or self.counters["samples"] % 16 == 0):
+            # a median per sample costs more than the monitor itself: refreshed every 16 samples
+            self._gap_cache = (n, max(MIN_MAX_GAP_S, 3.0 * float(np.median(self.dts))))
+        return self._gap_cache[1]
 
 
 def _columns(rows: list[dict]) -> list[str]:

@@ -270,7 +270,7 @@ def _handle(events, session, output: Output, labels, on_violation, on_completed)
     from ..live import Completed, VerdictChange
 
     for e in events:
-        text = describe_event(e, labels(e.key))
+        text = describe_event(e, getattr(e, "label", None) or labels(e.key))
         if text and (not output.quiet or isinstance(e, VerdictChange)):
             output.line(text)
         if isinstance(e, VerdictChange) and e.new == "violated":
