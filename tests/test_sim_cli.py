@@ -37,14 +37,14 @@ def test_bad_options_are_one_line_errors(argv, message):
     assert text.startswith(message) and "\n" not in text
 
 
-def test_vision_without_the_estimator_is_a_clear_error():
+def test_vision_is_imported_lazily_from_sim_vision():
     try:
-        import sim.vision.source  # noqa: F401
-    except ImportError:
+        from sim.vision.source import VisionStateSource
+    except ImportError:  # before the vision estimator exists: a clear one-line error
         with pytest.raises(InputError, match="--vision: the vision estimator is not available"):
             simcli.run(parse("--vision", "--timeout", "1"))
     else:
-        pytest.skip("the vision estimator exists: its own tests cover --vision")
+        assert isinstance(simcli.state_source(parse("--vision")), VisionStateSource)
 
 
 def test_a_run_too_short_for_the_window_is_a_clear_error():
