@@ -209,7 +209,24 @@ def clean_positions(d: pd.DataFrame) -> tuple[pd.DataFrame, list[Finding]]:
         findings.append(Finding("backwards", f"{int(back.sum())} samples with time going backwards dropped",
                                 float(t[back][0]), float(t[back][-1]), "warning"))
         d = d[~back]
+    findings.extend(altitude_steps(d))
     return d.reset_index(drop=True), findings
+
+
+def altitude_steps(d: pd.DataFrame, min_step_m: float = 3.0) -> list[Finding]:
+    """Steps in the altitude that the vertical rate does not explain: an estimator reset
+    (ArduPilot's EKF before its origin is set logs altitudes near 0, then jumps to MSL)."""
+    if len(d) < 3 or S.VERTICAL_RATE not in d:
+        return []
+    t, alt = d[S.TIME].to_numpy(dtype=float), d[S.ALT].to_numpy(dtype=float)
+    rate = d[S.VERTICAL_RATE].to_numpy(dtype=float)
+    dt, dalt = np.diff(t), np.diff(alt)
+    explained = np.abs(np.nan_to_num(rate[1:]) * dt) + 1.0
+    steps = np.flatnonzero((np.abs(dalt) > min_step_m) & (np.abs(dalt) > 3 * explained) & (dt < 2.0))
+    return [Finding("datum", f"altitude steps {dalt[i]:+.1f} m between two samples {dt[i]:.2f} s apart at "
+                             f"line {int(d[S.LINE].iloc[i + 1]) if S.LINE in d else i + 1}, which the vertical "
+                             "rate does not explain (an estimator reset: the altitudes before it are not MSL)",
+                    float(t[i]), float(t[i + 1]), "warning") for i in steps[:5]]
 
 
 def add_body_velocity(d: pd.DataFrame, vn, ve, vd, source: str) -> str:

@@ -79,7 +79,7 @@ def test_real_bin(real):
     assert d["alt"].iloc[-1] == pytest.approx(9.57, abs=1e-5)
     # README: CSV timestamp = 1691585344.997916 + TimeUS/1e6; the first POS is at t = 0.041
     assert d["time"].iloc[0] == pytest.approx(1691585359.441, abs=0.002)
-    assert real.quality == []
+    assert [f.kind for f in real.quality] == ["datum"]  # the EKF origin step at 0.85 s (README)
     assert d["line"].iloc[0] == 25  # 23 header records and one GPS before the first POS
 
 

@@ -87,7 +87,12 @@ def test_real_tlog_positions_times_and_aircraft(real):
     assert np.all(np.diff(d["time"]) > 0)
     assert real.meta["message_counts"]["GPS_RAW_INT"] == 3403
     assert "GLOBAL_POSITION_INT.alt" in real.meta["altitude_note"]
-    assert real.quality == []  # a clean file: nothing to report
+    # a clean file, but for the README's quirk: the EKF altitude of the first 21 samples
+    # (t < 0.85 s, before its origin was set) is ~0.1-0.4 m, then it steps to ~11.7 m MSL
+    assert [f.kind for f in real.quality] == ["datum"]
+    step = real.quality[0]
+    assert step.t_end - 1691585359.4 == pytest.approx(0.85, abs=0.05) and "+11.6 m" in step.message
+    assert d["alt"].iloc[:21].max() < 0.5 and d["alt"].iloc[21] > 11
     # line = record number: 4 HEARTBEAT/GPS/VFR records precede the first GLOBAL_POSITION_INT
     assert d["line"].iloc[0] == 4 and d["line"].iloc[-1] == 24514
 
