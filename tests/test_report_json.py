@@ -105,3 +105,9 @@ def test_every_schema_field_is_documented():
     missing = [p for p in field_paths() if f"`{p}`" not in text]
     assert not missing, f"fields missing from {DOC.name}: {missing}"
     assert SCHEMA_ID in text
+
+
+def test_the_documented_example_is_a_valid_report():
+    text = DOC.read_text(encoding="utf-8")
+    example = text.split("```json", 1)[1].split("```", 1)[0]
+    VALIDATOR.validate(json.loads(example))

@@ -99,7 +99,15 @@ def phi_robustness_text(phi: Verdict, conjuncts: list[Verdict]) -> str:
 
 
 def verdict_robustness_text(v: Verdict, all_verdicts: list[Verdict], with_aviation: bool = True) -> str:
-    return phi_robustness_text(v, all_verdicts[1:]) if v.id == "phi" else robustness_text(v, with_aviation)
+    if v.id == "phi":
+        return phi_robustness_text(v, [u for u in all_verdicts if u.id != "phi"])
+    return robustness_text(v, with_aviation)
+
+
+def approach_status(a: ApproachResult) -> str:
+    """The worst verdict of an approach (violated before unknown before satisfied)."""
+    statuses = [v.status for v in a.verdicts]
+    return min(statuses, key=STATUS_RANK.__getitem__) if statuses else UNKNOWN
 
 
 def time_text(t) -> str:
@@ -175,7 +183,9 @@ def worst_margin(result: FlightResult) -> tuple[str, float] | None:
     number as its worst conjunct."""
     best: tuple[str, float] | None = None
     for a in result.approaches:
-        for v in a.verdicts[1:]:
+        for v in a.verdicts:
+            if v.id == "phi":
+                continue
             if finite(v.normalised) and (best is None or v.normalised < best[1]):
                 best = (v.id, float(v.normalised))
     return best

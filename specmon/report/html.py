@@ -25,6 +25,7 @@ import base64
 import html
 import io
 import math
+import re
 from pathlib import Path
 from typing import Sequence
 
@@ -176,14 +177,15 @@ def verdict_table(a: ApproachResult) -> str:
 
 
 def approach_html(r: FlightResult, a: ApproachResult, plots: bool = True) -> str:
-    phi = a.verdicts[0] if a.verdicts else None
-    phi_status = phi.status if phi is not None else UNKNOWN
+    phi = next((v for v in a.verdicts if v.id == "phi"), None)
+    # the heading says Φ's verdict, or the worst one when the specification file has no Φ
+    head_label, head_status = ("Φ", phi.status) if phi is not None else ("overall", C.approach_status(a))
     meta = [("runway", C.runway_text(a)), ("outcome", a.outcome), ("window", C.window_text(a)),
             ("datum", C.datum_text(a)), ("velocities", getattr(a.trace, "velocity_basis", "") or "—")]
     dl = "".join(f"<dt>{k}</dt><dd>{esc(v)}</dd>" for k, v in meta)
     dl += "".join(f"<dt>note</dt><dd class=\"note\">{esc(n)}</dd>" for n in a.notes)
     parts = [f"<h3>Approach {a.index}: {esc(a.runway.name)} — "
-             f"<span class=\"{esc(phi_status)}\">{esc(C.display_id('phi'))} {esc(phi_status)}</span></h3>",
+             f"<span class=\"{esc(head_status)}\">{esc(head_label)} {esc(head_status)}</span></h3>",
              f"<dl class=\"meta\">{dl}</dl>"]
     if a.quality:
         parts.append(_quality_html(a.quality))
@@ -332,8 +334,10 @@ def spec_figure(a: ApproachResult):
     if len(tr) == 0 or not tr.has(S.X):
         return None
     x = tr[S.X]
-    panels = [v for v in a.verdicts[1:] if v.envelope is not None or v.id.startswith("phi")]
-    phi = a.verdicts[0] if a.verdicts and a.verdicts[0].id == "phi" else None
+    # bound specifications have an envelope; Φ1..Φ5 get a panel even without one (it says
+    # why they are unknown); STL specifications have neither and stay in the table
+    panels = [v for v in a.verdicts if v.id != "phi" and (v.envelope is not None or re.fullmatch(r"phi\d+", v.id))]
+    phi = next((v for v in a.verdicts if v.id == "phi"), None)
     count = len(panels) + (phi is not None)
     if count == 0:
         return None

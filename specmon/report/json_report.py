@@ -63,8 +63,7 @@ def finding_json(f: Finding) -> dict:
 
 
 def approach_json(a: ApproachResult) -> dict:
-    statuses = [v.status for v in a.verdicts]
-    status = min(statuses, key=C.STATUS_RANK.__getitem__) if statuses else UNKNOWN
+    status = C.approach_status(a)
     d = a.datum
     return {
         "index": a.index,
