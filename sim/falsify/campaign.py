@@ -120,6 +120,9 @@ class _Runner:
             if old is not None and _same_params(old.params, r.params):
                 self.records[r.index] = old
                 self.reused += 1
+                saved = self.out / "counterexamples" / f"cex-{r.index:05d}.csv" if self.out else None
+                if old.falsified and saved is not None and saved.exists():
+                    self.cex[r.index] = saved
                 self._report(old)
             elif old is not None:
                 raise InputError(f"run {r.index} of the record has other parameters than the campaign proposes "

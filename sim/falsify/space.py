@@ -368,15 +368,20 @@ def bundled_campaigns() -> dict[str, Path]:
     return {p.stem: p for p in sorted(BUNDLED_DIR.glob("*.toml"))}
 
 
-def load_campaign(name_or_path: str | Path) -> Campaign:
-    """A bundled campaign by name (``grid-truth``) or a campaign file."""
+def campaign_doc(name_or_path: str | Path) -> tuple[dict, str]:
+    """The TOML table of a bundled campaign (by name: ``grid-truth``) or a campaign file, and its path."""
     text = str(name_or_path)
     bundled = bundled_campaigns()
     path = bundled[text] if text in bundled else Path(text)
     if not path.is_file():
         raise InputError(f"no such campaign file (bundled campaigns: {', '.join(bundled)})", text)
     try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8")), str(path)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"not a valid TOML campaign file: {exc}", str(path)) from None
-    return campaign_from_dict(doc, str(path))
+
+
+def load_campaign(name_or_path: str | Path) -> Campaign:
+    """A bundled campaign by name (``grid-truth``) or a campaign file."""
+    doc, origin = campaign_doc(name_or_path)
+    return campaign_from_dict(doc, origin)

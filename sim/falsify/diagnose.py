@@ -1,0 +1,165 @@
+"""Root cause of a counterexample: perception, controller, or both — with the evidence.
+
+Two pieces of evidence, the paper's future work (§V) made concrete:
+
+1. **The perception monitor.**  A run's trace has what the controllers saw (``est_*``) beside
+   the truth (``true_*``).  Each state's error |est − true| has a budget: by default the
+   paper's Table 2, the noise each state tolerates alone with truth in the loop (y ±6.5 m,
+   ψ ±2.5°, x ±15 %·x, ...; :data:`PAPER_BUDGETS`), or the bounds a Table 2 campaign found
+   for this autoland.  An *excursion* is a stretch of samples where a state's error is over
+   its budget (or the estimate is missing): when it started (t, x), how long it lasted, its
+   worst error, and how long before the violation it began.  Only what happens before the
+   violation can have caused it.
+2. **The counterfactual run.**  The same parameters with ground truth in the loop and no
+   perception disturbance (:meth:`RunRequest.counterfactual`).  If it still fails, the
+   controller fails on this scenario without any perception error.
+
+Verdict: counterfactual satisfied → **perception** (the perception errors alone made the
+difference; with no excursion the errors were each within budget but together too much,
+which the evidence says); counterfactual violated and no excursion before the violation →
+**controller**; counterfactual violated and excursions → **both**; a counterfactual whose
+verdict is unknown → **undetermined**.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+from specmon import signals as S
+
+from .evaluate import RunRecord, RunRequest, evaluate
+
+#: the paper's Table 2: (bound, relative?) — relative to |x| for x, to the height for h
+PAPER_BUDGETS: dict[str, tuple[float, bool]] = {
+    "u": (4.5, False), "y": (6.5, False), "phi": (2.0, False), "psi": (2.5, False),
+    "x": (0.15, True), "h": (0.16, True), "theta": (6.0, False),
+}
+UNITS = {"u": "m/s", "y": "m", "phi": "°", "psi": "°", "x": "m", "h": "m", "theta": "°", "q": "°/s"}
+
+
+@dataclass
+class Excursion:
+    state: str
+    t_start: float
+    t_end: float
+    x_start: float
+    duration_s: float
+    worst_error: float  # |est − true| at its worst (NaN: no estimate)
+    budget: float  # at the worst sample
+    lead_s: float | None  # how long before the violation it began
+
+    def text(self) -> str:
+        what = "no estimate" if not np.isfinite(self.worst_error) else (
+            f"|error| up to {self.worst_error:.3g} {UNITS.get(self.state, '')} (budget {self.budget:.3g})")
+        lead = f", {self.lead_s:.1f} s before the violation" if self.lead_s is not None else ""
+        return (f"{self.state}: {what} from t = {self.t_start:.2f} s (x = {self.x_start:.0f} m) for "
+                f"{self.duration_s:.2f} s{lead}")
+
+
+@dataclass
+class Diagnosis:
+    index: int
+    cause: str  # perception | controller | both | undetermined
+    violation: dict | None  # spec, t, x, h of the first violation
+    excursions: list[Excursion]
+    counterfactual: dict  # statuses, objective, stop reason of the truth-in-the-loop run
+    evidence: list[str] = field(default_factory=list)
+    within_budgets: bool = False
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def perception_excursions(trace, budgets: Mapping[str, tuple[float, bool]] | None = None,
+                          until_t: float | None = None) -> list[Excursion]:
+    """Stretches where a state's perception error left its budget (before ``until_t``)."""
+    budgets = PAPER_BUDGETS if budgets is None else budgets
+    d = trace.data
+    t = d[S.TIME].to_numpy(float)
+    keep = np.ones(len(t), bool) if until_t is None else t <= until_t + 1e-9
+    valid = d["est_valid"].to_numpy(bool) if "est_valid" in d else np.ones(len(t), bool)
+    x = d["true_x"].to_numpy(float)
+    out: list[Excursion] = []
+    for state, (bound, relative) in budgets.items():
+        est, true = f"{S.EST_PREFIX}{state}", f"{S.TRUE_PREFIX}{state}"
+        if est not in d or true not in d:
+            continue
+        err = np.abs(d[est].to_numpy(float) - d[true].to_numpy(float))
+        budget = bound * np.abs(d[true].to_numpy(float)) if relative else np.full(len(t), bound)
+        bad = keep & ((err > budget) | ~valid | ~np.isfinite(err))
+        out += _stretches(state, bad, t, x, np.where(valid, err, np.nan), budget, until_t)
+    return sorted(out, key=lambda e: (e.t_start, e.state))
+
+
+def _stretches(state, bad, t, x, err, budget, until_t) -> list[Excursion]:
+    out = []
+    idx = np.flatnonzero(bad)
+    if not len(idx):
+        return out
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    starts = np.r_[idx[0], idx[breaks + 1]]
+    ends = np.r_[idx[breaks], idx[-1]]
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    for a, b in zip(starts, ends):
+        seg = err[a:b + 1]
+        if np.all(np.isnan(seg)):
+            worst_i, worst = a, float("nan")
+        else:
+            worst_i = a + int(np.nanargmax(seg - budget[a:b + 1]))
+            worst = float(err[worst_i])
+        out.append(Excursion(state, float(t[a]), float(t[b]), float(x[a]), float(t[b] - t[a] + dt), worst,
+                             float(budget[worst_i]), None if until_t is None else float(until_t - t[a])))
+    return out
+
+
+def diagnose(trace, record: RunRecord, request: RunRequest, budgets=None,
+             counterfactual: RunRecord | None = None) -> Diagnosis:
+    """The cause of one counterexample; flies the counterfactual unless it is given."""
+    v = record.first_violation
+    t_v = v.get("t") if v else None
+    excursions = perception_excursions(trace, budgets, until_t=t_v)
+    if counterfactual is None:
+        counterfactual = evaluate(request.counterfactual()).record
+    cf_status = counterfactual.statuses.get(request.objective, "unknown")
+    evidence = []
+    if v:
+        evidence.append(f"{request.objective} violated first at t = {v['t']:.2f} s, x = {v['x']:.0f} m, "
+                        f"h = {v['h']:.1f} m (margin {v['margin']:.3g})")
+    violated_specs = sorted(k for k, s in record.statuses.items() if s == "violated" and k != "phi")
+    if violated_specs:
+        evidence.append(f"violated: {', '.join(violated_specs)}")
+    if excursions:
+        evidence += [f"perception error over budget — {e.text()}" for e in excursions[:8]]
+        if len(excursions) > 8:
+            evidence.append(f"... and {len(excursions) - 8} more excursions")
+    else:
+        evidence.append("every perception error stayed within its budget before the violation")
+    cf_specs = sorted(k for k, s in counterfactual.statuses.items() if s == "violated" and k != "phi")
+    evidence.append(f"counterfactual (same parameters, ground truth in the loop): {request.objective} {cf_status}"
+                    + (f" ({', '.join(cf_specs)} violated)" if cf_specs else "")
+                    + f", objective {counterfactual.objective:.3g}, stop {counterfactual.stop_reason}")
+    within = False
+    if cf_status == "satisfied":
+        cause = "perception"
+        within = not excursions
+        if within:
+            evidence.append("no single error left its budget: the errors together, not one alone, made the run fail")
+    elif cf_status == "violated":
+        cause = "both" if excursions else "controller"
+    else:
+        cause = "undetermined"
+    return Diagnosis(record.index, cause, ({"spec": request.objective} | v) if v else None, excursions,
+                     {"statuses": counterfactual.statuses, "objective": counterfactual.objective,
+                      "stop_reason": counterfactual.stop_reason, "first_violation": counterfactual.first_violation},
+                     evidence, within)
+
+
+def spread(diagnoses: list[Diagnosis]) -> dict[str, int]:
+    """How the counterexamples divide among the causes (the paper's open question)."""
+    out = {"perception": 0, "controller": 0, "both": 0, "undetermined": 0}
+    for d in diagnoses:
+        out[d.cause] = out.get(d.cause, 0) + 1
+    return out
