@@ -124,3 +124,38 @@ def test_final_approach_in_the_strip_frame_and_the_model_spec(tlog):
     assert values["alpha"] - values["alpha_h"] < np.median(slope[far]) < values["alpha"] + values["alpha_h"]
     cone = (final["x"] + values["d_r"]) * np.tan(np.radians(values["beta"]))
     assert (np.abs(final["y"]) <= cone).all()
+
+
+def _check(path, tmp_path, *extra) -> tuple[int, dict]:
+    import json
+
+    from specmon.cli import main
+
+    out = tmp_path / f"{Path(path).name}.json"
+    rc = main(["check", str(path), "--spec", str(SPEC), "--runway-file", str(STRIP), "--json", str(out),
+               "--quiet", *extra])
+    return rc, json.loads(out.read_text())
+
+
+def test_specmon_check_gives_the_same_report_from_tlog_and_bin(tlog, binlog, tmp_path):
+    """The same flight through both readers: the same approaches, the same verdicts."""
+    rc_t, rep_t = _check(SHARED_MAVLINK / "f3a_landing.tlog", tmp_path)
+    rc_b, rep_b = _check(SHARED_MAVLINK / "f3a_landing.bin", tmp_path)
+    assert rc_t == rc_b and rc_t in (0, 1)  # judged (0 satisfied / 1 violated), not a bad-input 2
+    app_t, app_b = rep_t["flights"][0]["approaches"], rep_b["flights"][0]["approaches"]
+    assert [a["outcome"] for a in app_t] == [a["outcome"] for a in app_b]
+    last_t, last_b = app_t[-1], app_b[-1]
+    assert last_t["outcome"] == "landed" and "f3a_strip.toml" in last_t["runway_source"]
+    # the window ends at h ≤ h_f (1 m) just before the touchdown at ~613 s
+    t_end = last_t["window"]["t_end"] - tlog.t[0]
+    assert 609.0 < t_end < 613.6
+    for vt, vb in zip(last_t["verdicts"], last_b["verdicts"]):
+        assert vt["id"] == vb["id"] and vt["status"] == vb["status"]
+        assert vt["robustness"] == pytest.approx(vb["robustness"], abs=0.01)
+
+
+def test_specmon_check_on_the_ulog_fixture_uses_body_velocities(tmp_path):
+    rc, rep = _check(REPO / "tests" / "fixtures" / "logs" / "f3a_final.ulg", tmp_path)
+    assert rc in (0, 1)
+    last = rep["flights"][0]["approaches"][-1]
+    assert last["outcome"] == "landed" and last["velocity_basis"] == "body"
