@@ -22,7 +22,6 @@ import importlib
 import os
 import pkgutil
 from collections import Counter, defaultdict
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -214,15 +213,16 @@ def _packet_index(conn, size: int) -> _Index | None:
 def _file_findings(index: _Index | None, size: int, bad_data, source: str) -> list[Finding]:
     out = []
     if index is not None:
-        data = Path(source).read_bytes() if size < 512 * 2**20 else b""
         unknown: Counter = Counter()
         corrupt = []
-        for s in _logs.uncovered(index.offsets, index.lengths, size):
-            known = _unknown_frames(data[s.start:s.end]) if data else None
-            if known:
-                unknown.update(known)
-            else:
-                corrupt.append(s)
+        with open(source, "rb") as fh:
+            for s in _logs.uncovered(index.offsets, index.lengths, size):
+                fh.seek(s.start)
+                known = _unknown_frames(fh.read(min(s.size, 64 * 2**20)))
+                if known:
+                    unknown.update(known)
+                else:
+                    corrupt.append(s)
         if unknown:
             ids = ", ".join(str(i) for i in sorted(unknown))
             out.append(Finding("dialect", f"{sum(unknown.values())} packets with message ids {ids} "

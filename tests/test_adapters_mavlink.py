@@ -133,7 +133,7 @@ def test_attitude_rates_and_body_velocity(tmp_path, version):
     assert d["q"].iloc[10] == pytest.approx(math.degrees(-0.2), abs=1e-4)
     # flying east at 20 m/s, climbing 0.5 m/s (vz = +50 cm/s is DOWN: descending 0.5 m/s)
     th, ph = math.radians(5.0), math.radians(30.0)
-    vn, ve, vd = 0.0, 20.0, 0.5
+    ve, vd = 20.0, 0.5  # v_NED = (0, 20, 0.5)
     # heading east (ψ = 90°): x_body = cosθ·ve − sinθ·vd; y, z pick up sinφ, cosφ
     assert d["body_u"].iloc[10] == pytest.approx(math.cos(th) * ve - math.sin(th) * vd, abs=1e-3)
     assert d["body_v"].iloc[10] == pytest.approx(math.sin(ph) * math.sin(th) * ve + math.sin(ph) * math.cos(th) * vd,
