@@ -205,6 +205,9 @@ class Spec:
     specs: list[BoundSpec]
     formula: UntilFormula | None
     stl: list[StlSpec] = field(default_factory=list)
+    # the final-approach window this file is written for: gate_height (m) or from_x (m);
+    # command-line options win (a model aircraft's file gates at 30 m, not 1000 ft)
+    window: dict[str, float] = field(default_factory=dict)
 
     def spec(self, spec_id: str) -> BoundSpec:
         for s in self.specs:
@@ -290,5 +293,12 @@ def parse_spec(text: str, where: str) -> Spec:
         if "id" not in sdef or "formula" not in sdef:
             raise InputError("an [[stl]] specification needs id and formula", where, f"[[stl]] #{i + 1}")
         stl.append(StlSpec(sdef["id"], sdef.get("name", sdef["id"]), sdef["formula"], sdef.get("description", "")))
+    window = doc.get("window") or {}
+    bad = sorted(set(window) - {"gate_height", "from_x"})
+    if bad:
+        raise InputError(f"[window] knows gate_height and from_x (metres), not {', '.join(bad)}", where, "[window]")
+    for k, v in window.items():
+        if not isinstance(v, (int, float)) or v <= 0:
+            raise InputError(f"[window] {k} must be a positive number of metres", where, "[window]")
     return Spec(doc.get("name", Path(where).stem), doc.get("title", ""), str(doc.get("version", "")), where,
-                params, specs, formula, stl)
+                params, specs, formula, stl, {k: float(v) for k, v in window.items()})

@@ -6,7 +6,7 @@ import argparse
 import re
 
 from ..aircraft import profile
-from ..check import CheckOptions
+from ..check import DEFAULT_GATE_M, CheckOptions
 from ..errors import InputError
 from ..runways import RunwayDatabase, runway_from_file, runway_from_threshold
 from ..spec import load_spec
@@ -35,8 +35,9 @@ def add_judging_options(p: argparse.ArgumentParser, runway: bool = True) -> None
     w.add_argument("--from-x", type=float, metavar="METRES",
                    help="start the window at x ≤ METRES from the threshold (the paper: --from-x 800); default: "
                         "established on the centreline below --gate-height")
-    w.add_argument("--gate-height", default="1000ft", metavar="HEIGHT",
-                   help="gate height above the threshold for the default window (default 1000ft)")
+    w.add_argument("--gate-height", metavar="HEIGHT",
+                   help="gate height above the threshold for the default window (default: the specification "
+                        "file's [window] gate_height, else 1000ft)")
     w.add_argument("--qnh", type=float, metavar="HPA", help="QNH to correct pressure altitudes (default: estimated "
                    "from the on-ground or touchdown samples)")
     w.add_argument("--wind", metavar="DIR/SPEED|METAR",
@@ -92,10 +93,13 @@ def options_from_args(args: argparse.Namespace) -> CheckOptions:
         except ValueError as exc:
             raise InputError(str(exc), "--vso") from None
     aircraft = profile(args.aircraft) if args.aircraft else None
-    try:
-        gate = parse_quantity(args.gate_height, default_unit="ft")
-    except ValueError as exc:
-        raise InputError(str(exc), "--gate-height") from None
+    gate = spec.window.get("gate_height", DEFAULT_GATE_M)
+    if args.gate_height:
+        try:
+            gate = parse_quantity(args.gate_height, default_unit="ft")
+        except ValueError as exc:
+            raise InputError(str(exc), "--gate-height") from None
+    from_x = args.from_x if args.from_x is not None else spec.window.get("from_x")
     db = RunwayDatabase.bundled()
     runway, runway_source = None, ""
     if getattr(args, "runway", None):
@@ -106,7 +110,7 @@ def options_from_args(args: argparse.Namespace) -> CheckOptions:
         runway = runway_from_file(args.runway_file)
         runway_source = f"--runway-file {args.runway_file}"
     return CheckOptions(spec=spec, vso_mps=vso, aircraft=aircraft, runway=runway, runway_source=runway_source,
-                        qnh_hpa=args.qnh, wind=parse_wind(args.wind) if args.wind else None, from_x=args.from_x,
+                        qnh_hpa=args.qnh, wind=parse_wind(args.wind) if args.wind else None, from_x=from_x,
                         gate_height_m=gate, max_gap_s=args.max_gap, overrides=overrides, db=db)
 
 
