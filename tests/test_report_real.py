@@ -94,7 +94,8 @@ def test_fleet_with_a_bad_file(tmp_path):
     assert f"bad.csv: {failed['error']}" in " ".join(out.split())  # the one-line error, after the table
     assert ":line 2:" in failed["error"]
     for label in ("EJU186H", "VLG8018"):
-        assert any(line.lstrip().startswith(f"{label}_20211007.csv {label} ") for line in lines)
+        # file name (shortened to fit 80 columns), then the callsign
+        assert any(line.lstrip().startswith(f"{label}_2021") and f" {label} " in line for line in lines)
     raw = (tmp_path / "f.html").read_text(encoding="utf-8")
     assert "<b>X</b>" not in raw
     root = ET.parse(tmp_path / "f.xml").getroot()

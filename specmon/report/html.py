@@ -26,6 +26,7 @@ import html
 import io
 import math
 import re
+import textwrap
 from pathlib import Path
 from typing import Sequence
 
@@ -41,7 +42,7 @@ from . import common as C
 
 COLOURS = {SATISFIED: "#1a7f37", VIOLATED: "#cf222e", UNKNOWN: "#9a6700", "error": "#8250df"}
 _UNITS = {S.X: "m", S.Y: "m", S.H: "m", S.U: "m/s", S.V: "m/s", S.W: "m/s"}
-DEFAULT_PLOT_LIMIT = 25  # flights with plots in one page; beyond, tables only (page size)
+DEFAULT_PLOT_LIMIT = 10  # flights with plots in one page; beyond, tables only (page size: ~80 KB each)
 
 CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Helvetica,Arial,sans-serif;margin:1.5em auto;max-width:1100px;
@@ -354,14 +355,13 @@ def spec_figure(a: ApproachResult):
         m = phi.normalised_margin
         ax.set_title(_mpl(f"Φ {phi.name}: normalised margin of Φ1 ∧ … ∧ Φ5 — {phi.status}"),
                      color=COLOURS.get(phi.status, "black"), loc="left", y=1.0, pad=3)
-        if m is not None and len(m) == len(x):
+        if m is not None and len(m) == len(x) and np.isfinite(m).any():
             ax.plot(*_broken(tr, x, m), color="#24292f")
             ax.axhline(0.0, color=COLOURS[VIOLATED], lw=0.8, ls="--")
             ax.fill_between(x, 0, np.where(np.isfinite(m), np.maximum(m, 0), 0), color="#2da44e", alpha=0.12, lw=0)
             _mark_violations(ax, x, m, m, phi)
         else:
-            ax.text(0.5, 0.5, _mpl(phi.reason or "no margin"), transform=ax.transAxes, ha="center", va="center",
-                    wrap=True)
+            _panel_note(ax, f"{phi.status}: {phi.reason or 'no margin'}")
         ax.set_ylabel("normalised margin")
         _shade_gaps(ax, gaps)
         _x_axis(ax, x)
@@ -370,13 +370,19 @@ def spec_figure(a: ApproachResult):
     return fig
 
 
+def _panel_note(ax, text: str) -> None:
+    """A message in place of a plot (why there is nothing to draw), wrapped to the panel."""
+    ax.text(0.5, 0.5, _mpl(textwrap.fill(text, 55)), transform=ax.transAxes, ha="center", va="center",
+            fontsize=8, color="#57606a", bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.9})
+    ax.set_yticks([])
+
+
 def _spec_panel(ax, v: Verdict, tr, x: np.ndarray) -> None:
     ax.set_title(_mpl(f"{C.display_id(v.id)} {v.name} — {v.status}"), color=COLOURS.get(v.status, "black"),
                  loc="left", y=1.0, pad=3)
     _x_axis(ax, x)
     if v.envelope is None or not v.signal or not tr.has(v.signal):
-        ax.text(0.5, 0.5, _mpl(f"{v.status}: {v.reason or 'no envelope'}"), transform=ax.transAxes,
-                ha="center", va="center", wrap=True, fontsize=8)
+        _panel_note(ax, f"{v.status}: {v.reason or 'no envelope'}")
         return
     s = tr[v.signal]
     lo, hi = (np.broadcast_to(np.asarray(e, dtype=float), s.shape) for e in v.envelope)
@@ -440,7 +446,10 @@ def profile_figure(a: ApproachResult):
     ax_v.axvline(0.0, color="black", lw=0.7)
     ax_v.set_ylim(min(0.0, float(np.nanmin(hf))) - 5, float(np.nanmax(hf)) * 1.1 + 5)
     ax_v.set_ylabel("height above threshold h (m)")
-    ax_v.set_title(f"vertical profile — {_mpl(a.runway.name)}", loc="left", y=1.0, pad=3)
+    unresolved = a.datum is not None and not a.datum.resolved
+    ax_v.set_title(f"vertical profile — {_mpl(a.runway.name)}"
+                   + (" (altitude datum unresolved: heights approximate)" if unresolved else ""),
+                   loc="left", y=1.0, pad=3, color="#9a6700" if unresolved else "black")
     sec = ax_v.secondary_yaxis("right", functions=(lambda m: m / FT, lambda f: f * FT))
     sec.set_ylabel("ft")
     ax_v.legend(loc="upper right", ncols=2)

@@ -155,9 +155,10 @@ def fleet_table(results: list[FlightResult], width: int = WIDE) -> Table:
     table = Table(title="fleet", title_justify="left", box=box.HEAVY_HEAD if wide else box.SIMPLE_HEAD,
                   pad_edge=wide, padding=(0, 1) if wide else (0, 0))
     table.add_column("file", overflow="fold" if wide else "ellipsis", no_wrap=not wide,
-                     max_width=None if wide else 20)
-    for col, min_width in (("callsign", 7), ("runway", 8), ("outcome", 6)):
-        table.add_column(col, no_wrap=True, overflow="ellipsis", min_width=None if wide else min_width)
+                     max_width=None if wide else 18)
+    for col, min_width, max_width in (("callsign", 7, 9), ("runway", 8, 9), ("outcome", 6, 9)):
+        table.add_column(col, no_wrap=True, overflow="ellipsis", min_width=None if wide else min_width,
+                         max_width=None if wide else max_width)
     for sid in spec_ids:
         table.add_column(C.display_id(sid), justify="center", no_wrap=True, min_width=len(C.display_id(sid)))
     table.add_column("worst (normalised)" if wide else "worst", justify="right", no_wrap=True)
@@ -167,6 +168,8 @@ def fleet_table(results: list[FlightResult], width: int = WIDE) -> Table:
         statuses = C.flight_statuses(r)
         runways = ", ".join(dict.fromkeys(a.runway.name for a in r.approaches))
         outcomes = ", ".join(a.outcome for a in r.approaches)
+        if not wide and len(r.approaches) > 1:  # "3: go-around, …" fits; the list does not
+            outcomes = f"{len(r.approaches)}: {outcomes}"
         cells = []
         for sid in spec_ids:
             st = statuses.get(sid)
