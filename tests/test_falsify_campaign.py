@@ -1,0 +1,78 @@
+"""Campaigns on the simulator: budget, early stop, stop at the first falsification, the record, resume."""
+
+import json
+
+import pytest
+
+from sim.falsify import campaign_from_dict, run_campaign
+from sim.falsify.evaluate import RunRequest, evaluate
+from sim.falsify.record import read_record
+
+# ±40 m at x_far: the low corners enter the window too fast (Φ1), the high ones recover
+CORNERS = {"parameters": {"dy": [-40, 40], "dh": [-40, 40]}, "method": "corners", "budget": 4}
+
+
+def test_early_stop_ends_the_run_at_the_decided_violation():
+    stopped = evaluate(RunRequest(0, {"dy": 40.0, "dh": -40.0}, early_stop=True)).record
+    full = evaluate(RunRequest(0, {"dy": 40.0, "dh": -40.0}, early_stop=False)).record
+    assert stopped.falsified and full.falsified
+    assert stopped.stop_reason == "hook:violated" and full.stop_reason == "h<=h_f"
+    assert stopped.sim_s < full.sim_s - 10
+    assert stopped.first_violation == full.first_violation  # the online verdict is the offline one
+    assert full.statuses["phi1"] == "violated" and full.statuses["phi5"] == "satisfied"
+    assert stopped.statuses["phi1"] == "violated" and stopped.statuses["phi5"] == "unknown"  # cut short
+
+
+def test_budget_holds_and_every_run_is_recorded(tmp_path):
+    c = campaign_from_dict({"parameters": {"dy": [-5, 5], "dh": [-5, 5]}, "method": "uniform", "budget": 3})
+    result = run_campaign(c, tmp_path)
+    assert [r.index for r in result.records] == [0, 1, 2] and result.stop in ("budget", "method finished")
+    lines = (tmp_path / "runs.jsonl").read_text().splitlines()
+    assert json.loads(lines[0])["format"] == "specmon-campaign/1" and len(lines) == 4
+    run = json.loads(lines[1])["run"]
+    assert set(run) >= {"params", "robustness", "statuses", "stop_reason", "wall_s", "objective"}
+    assert run["statuses"]["phi"] == "satisfied" and run["robustness"]["phi"] > 0
+
+
+def test_stop_at_the_first_falsifying_run_saves_it(tmp_path):
+    c = campaign_from_dict(CORNERS | {"stop_at_first": True})
+    result = run_campaign(c, tmp_path, chunk=1)
+    # corners in order (-40,-40), (-40,40), ...: the first one falsifies
+    assert result.stop == "falsified" and len(result.records) == 1 and result.first_falsifying == 1
+    cex = result.counterexamples[0]
+    assert cex.exists() and cex.with_suffix(".json").exists()
+    meta = json.loads(cex.read_text().splitlines()[0].split(" ", 2)[2])
+    assert meta["meta"]["falsify"]["params"] == {"dy": -40.0, "dh": -40.0}
+
+
+def test_resume_skips_finished_runs_and_gives_the_same_record(tmp_path):
+    c = campaign_from_dict(CORNERS)
+    reference = run_campaign(c, tmp_path / "ref")
+
+    class Interrupt(Exception):
+        pass
+
+    def stop_after_two(p):
+        if p.flown == 2:
+            raise Interrupt
+
+    with pytest.raises(Interrupt):
+        run_campaign(c, tmp_path / "cut", chunk=1, progress=stop_after_two)
+    assert len(read_record(tmp_path / "cut" / "runs.jsonl")) == 2
+    # the interruption left half a line behind: that run is redone, not trusted
+    with (tmp_path / "cut" / "runs.jsonl").open("a") as fh:
+        fh.write('{"run": {"index": 2, "par')
+    resumed = run_campaign(c, tmp_path / "cut")
+    assert resumed.reused == 2 and resumed.flown == 2
+    assert all(a.same_result(b) for a, b in zip(reference.records, resumed.records))
+    assert sorted(resumed.counterexamples) == sorted(reference.counterexamples)
+    again = run_campaign(c, tmp_path / "cut")
+    assert again.flown == 0 and again.reused == 4
+
+
+def test_a_record_of_another_campaign_is_refused(tmp_path):
+    run_campaign(campaign_from_dict(CORNERS | {"budget": 1}), tmp_path)
+    from specmon.errors import InputError
+
+    with pytest.raises(InputError, match="different campaign"):
+        run_campaign(campaign_from_dict(CORNERS | {"budget": 2}), tmp_path)
