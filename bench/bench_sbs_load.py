@@ -55,6 +55,9 @@ def load_flights() -> list[pd.DataFrame]:
         d = pd.read_csv(path, dtype={"icao24": str, "callsign": str})
         stamps = pd.to_datetime(d["timestamp"], utc=True)
         d["t"] = (stamps - pd.Timestamp(0, tz="UTC")).dt.total_seconds()
+        # the last 10 minutes of each track (FHMAC's ~hour-long local flight would otherwise
+        # make the mean length, and so the number in the air at once, meaningless)
+        d = d[d["t"] >= d["t"].iloc[-1] - 600.0].reset_index(drop=True)
         d["t"] -= d["t"].iloc[0]
         out.append(d)
     return out

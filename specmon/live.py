@@ -40,6 +40,8 @@ from .units import FT
 GEODETIC = (S.TIME, S.LAT, S.LON, S.ALT, S.GROUNDSPEED, S.TRACK, S.VERTICAL_RATE, S.ONGROUND)
 STALE_SPEED_MPS = 5.0  # as specmon.quality.clean: a repeated position while moving is stale
 MIN_MAX_GAP_S = 5.0  # as specmon.quality.default_max_gap
+GO_AROUND_CLIMB_M = 150.0  # as specmon.approach's outcome: climbing this far above the lowest point
+SEGMENT_WAIT_S = 120.0  # after the last aligned sample: time to see whether it climbs away
 
 
 @dataclass
@@ -145,6 +147,14 @@ class Candidate:
     last_frame: tuple[float, float, float] = (math.nan, math.nan, math.nan)  # x, y, h
     min_h: float = math.inf
     done: bool = False  # h ≤ h_f reached: the window has ended
+    last_aligned_t: float = -math.inf
+    segment_end_t: float | None = None  # no aligned sample for MERGE_GAP_S: the approach is over
+    # What the offline window will hold is known only later: it ends at the last sample
+    # aligned with the runway (a track that stops or turns away) or, after a go-around, at
+    # the lowest point.  A sample (or gap) waits here until both are behind it — a later
+    # aligned sample, and a later new lowest point — and is then fed; on a steady descent
+    # that is at once.  Entries: [item, after it an aligned sample, after it a new minimum].
+    pending: list = field(default_factory=list)
 
     def score(self) -> float:
         return float(np.median(self.near_abs_y)) if self.near_abs_y else self.last_abs_y
@@ -298,6 +308,8 @@ class LiveSession:
 
     def _aligned(self, sample: dict, rw: Runway) -> tuple[bool, float, float, float]:
         """One sample of :func:`specmon.approach.aligned_mask` (same cone, heading, height)."""
+        if self._clearly_outside(sample, rw):
+            return False, math.nan, math.nan, math.nan
         x, y, h = self._frame(sample, rw)
         trk = _num(sample.get(S.TRACK))
         rel = 0.0 if math.isnan(trk) else float(frame.relative_heading(trk, rw))
@@ -328,6 +340,26 @@ class LiveSession:
         self.counters["established"] += 1
         _, rw, x, h = found[0]
         return Established(tr.key, float(sample[S.TIME]), rw, x, h)
+
+    @staticmethod
+    def _clearly_outside(sample: dict, rw: Runway) -> bool:
+        """A flat-earth first look (1 µs, where pymap3d takes 25): far outside the cone?
+
+        Within 30 km the flat projection is off by well under 1 %; only samples more than 5 %
+        + 100 m outside the cone are rejected here, the rest get the exact frame.
+        """
+        lat, lon = float(sample[S.LAT]), float(sample[S.LON])
+        north = (lat - rw.lat) * 111_195.0
+        east = (lon - rw.lon) * 111_195.0 * math.cos(math.radians(rw.lat))
+        hdg = math.radians(rw.heading_deg)
+        x = -(east * math.sin(hdg) + north * math.cos(hdg))
+        y = -east * math.cos(hdg) + north * math.sin(hdg)
+        dist = math.hypot(x, y)
+        slack = 0.05 * dist + 100.0
+        if x < -slack or x > approach.MAX_APPROACH_X_M + slack:
+            return True
+        cone = (max(x, 0.0) + approach.ALIGN_CONE_BASE_M) * math.tan(math.radians(approach.ALIGN_CONE_DEG))
+        return abs(y) > cone + slack
 
     def _gated(self, sample: dict, exclude) -> list[tuple[float, Runway, float, float]]:
         """(|y|, runway, x, h) of each runway this sample is aligned with and past the gate of."""
@@ -374,19 +406,33 @@ class LiveSession:
             for _, rw, _, _ in self._gated(sample, exclude=[c.runway for c in tr.candidates]):
                 tr.candidates.append(Candidate(rw, self.monitor_factory(
                     self.config.spec, dict(self.config.values), dict(self.config.unavailable))))
+        trk = _num(sample.get(S.TRACK))
         for c in tr.candidates:
             fs = self.frame_sample(sample, c.runway)
             self._track_y(c, fs)
-            if c.done:
+            if c.done or c.segment_end_t is not None:
                 continue
             if gap:
-                c.monitor.mark_gap(f"gap of {t - prev:.1f} s in the data")
-            status = c.monitor.update(fs)
-            c.min_h = min(c.min_h, fs[S.H])
-            changes = self._changes(tr, c, status)
+                c.pending.append([f"gap of {t - prev:.1f} s in the data", False, False])
+            c.pending.append([fs, False, False])
+            h = fs[S.H]
+            if self._aligned_frame(fs, trk, c.runway):
+                c.last_aligned_t = t
+                for e in c.pending:
+                    e[1] = True
+            elif t - c.last_aligned_t > approach.MERGE_GAP_S:
+                c.segment_end_t = c.last_aligned_t  # turned away or lost: the segment is over
+            if h < c.min_h:
+                c.min_h = h
+                for e in c.pending:
+                    e[2] = True
+            if h <= self._h_f:  # the window's end, aligned or not (as offline)
+                for e in c.pending:
+                    e[1] = e[2] = True
+            changes = self._commit(tr, c, lambda e: e[1] and e[2])
             if c is tr.lead:
                 events.extend(changes)
-            if fs[S.H] <= self._h_f:
+            if h <= self._h_f:
                 c.done = True
         events.extend(self._relead(tr, t))
         lead = tr.lead
@@ -394,9 +440,39 @@ class LiveSession:
         if lead.done:
             tr.phase = "decided"
             tr.decided_t = t
-        elif h > lead.min_h + 150.0 or h > approach.MAX_APPROACH_H_M:
-            # climbing away well above the lowest point: a go-around, the window ends
+        elif h > lead.min_h + GO_AROUND_CLIMB_M or h > approach.MAX_APPROACH_H_M:
+            # climbing away well above the lowest point: a go-around, the window ends there
             events.append(self._complete(tr, "go-around", open_end=False))
+        elif lead.segment_end_t is not None and t - lead.segment_end_t > SEGMENT_WAIT_S:
+            # left the approach without climbing away: judged up to its last aligned sample
+            events.append(self._complete(tr, "left the approach", open_end=True))
+        return events
+
+    def _aligned_frame(self, fs: dict, trk: float, rw: Runway) -> bool:
+        """:func:`specmon.approach.aligned_mask` for one framed sample (on the runway too)."""
+        x, y, h = fs[S.X], fs[S.Y], fs[S.H]
+        rel = 0.0 if math.isnan(trk) else float(frame.relative_heading(trk, rw))
+        length = rw.length_m if rw.length_m > 0 else 3000.0
+        cone = (max(x, 0.0) + approach.ALIGN_CONE_BASE_M) * math.tan(math.radians(approach.ALIGN_CONE_DEG))
+        width = max(rw.width_m if rw.width_m > 0 else 45.0, 45.0)
+        ok = (-length < x < approach.MAX_APPROACH_X_M and abs(y) < cone and abs(rel) < approach.ALIGN_HEADING_DEG
+              and not h > approach.MAX_APPROACH_H_M)
+        on_runway = -length < x <= 0 and abs(y) < width and abs(rel) < 60.0
+        return ok or on_runway
+
+    def _commit(self, tr: AircraftTrack, c: Candidate, ready) -> list[Event]:
+        """Feed the leading pending entries that ``ready`` accepts, in order."""
+        events: list[Event] = []
+        n = 0
+        for e in c.pending:
+            if not ready(e):
+                break
+            n += 1
+            if isinstance(e[0], str):
+                c.monitor.mark_gap(e[0])
+            else:
+                events.extend(self._changes(tr, c, c.monitor.update(e[0])))
+        del c.pending[:n]
         return events
 
     @staticmethod
@@ -471,9 +547,14 @@ class LiveSession:
                     gap = silence > tr.max_gap(self.config)
                     if gap and not tr.gap_marked:
                         # the link went quiet: what it did not say is unknown, at once
+                        reason = f"link silent for more than {tr.max_gap(self.config):.1f} s"
                         for c in tr.candidates:
-                            if not c.done:
-                                c.monitor.mark_gap(f"link silent for more than {tr.max_gap(self.config):.1f} s")
+                            if c.done:
+                                continue
+                            if c.pending:
+                                c.pending.append([reason, False, False])
+                            else:
+                                c.monitor.mark_gap(reason)
                         tr.counters["gaps"] += 1
                         tr.gap_marked = True
                         events.append(Stale(key, now, silence, True))
@@ -498,6 +579,12 @@ class LiveSession:
     def _complete(self, tr: AircraftTrack, reason: str, open_end: bool) -> Completed:
         verdicts: list[Verdict] = []
         for c in tr.candidates:
+            if reason == "go-around":
+                c.pending.clear()  # after the lowest point: not in the window
+            else:
+                # up to the last aligned sample (the offline segment's end); gaps before it count
+                self._commit(tr, c, lambda e: e[1])
+                c.pending.clear()
             v = c.monitor.finish(open_end and not c.done)
             if c is tr.lead:
                 verdicts = v
