@@ -109,6 +109,9 @@ def invariant_interval(margin: np.ndarray, incomplete: bool) -> tuple[float, flo
     (a gap, or data that stop early) leave room for an unseen violation."""
     if len(margin) == 0:
         return np.nan, -np.inf, np.inf
+    value = float(margin.min())  # NaN if any sample is unknown
+    if value == value:  # all known: one pass (the fleet and falsification hot path)
+        return value, (-np.inf if incomplete else value), value
     nan = np.isnan(margin)
     known = margin[~nan]
     value = float(known.min()) if len(known) else np.nan
@@ -139,14 +142,43 @@ class Window:
     h_uncertainty: float = 0.0
 
 
+BLOCK = 1 << 15  # samples per block: the temporaries of the bound expressions stay in the CPU cache
+
+
 def spec_margins(spec: BoundSpec, columns: dict, values: dict):
-    """Per-sample margin, normalised margin, bounded signal and envelope of a bound spec."""
+    """Per-sample margin, normalised margin, bounded signal and envelope of a bound spec.
+
+    Long traces are evaluated in blocks of ``BLOCK`` samples (elementwise, so the values are
+    the same): on a 10⁶-sample trace this is several times faster than whole-array temporaries,
+    which spill out of the cache (bench/bench_offline.py)."""
+    bound = [(b.signal, b.lower.bind(values) if b.lower is not None else None,
+              b.upper.bind(values) if b.upper is not None else None) for b in spec.bounds]
+    n = len(columns[spec.bounds[0].signal])
+    if n <= BLOCK:
+        return _block_margins(bound, columns)
+    margin, norm = np.empty(n), np.empty(n)
+    env_lo = env_hi = None
+    for a in range(0, n, BLOCK):
+        part = {k: v[a:a + BLOCK] for k, v in columns.items()}
+        m, nm, (sig, lo, hi) = _block_margins(bound, part, broadcast=False)
+        margin[a:a + BLOCK], norm[a:a + BLOCK] = m, nm
+        if env_lo is None:
+            env_lo = np.empty(n) if np.ndim(lo) else np.broadcast_to(np.asarray(lo, float), (n,))
+            env_hi = np.empty(n) if np.ndim(hi) else np.broadcast_to(np.asarray(hi, float), (n,))
+        if np.ndim(lo):
+            env_lo[a:a + BLOCK] = lo
+        if np.ndim(hi):
+            env_hi[a:a + BLOCK] = hi
+    return margin, norm, (sig, env_lo, env_hi)
+
+
+def _block_margins(bound, columns: dict, broadcast: bool = True):
     margin = norm = None
     env = None
-    for b in spec.bounds:
-        s = columns[b.signal]
-        lo = b.lower.bind(values)(columns) if b.lower is not None else None
-        hi = b.upper.bind(values)(columns) if b.upper is not None else None
+    for signal, lower, upper in bound:
+        s = columns[signal]
+        lo = lower(columns) if lower is not None else None
+        hi = upper(columns) if upper is not None else None
         parts = []
         if lo is not None:
             parts.append(s - lo)
@@ -155,16 +187,22 @@ def spec_margins(spec: BoundSpec, columns: dict, values: dict):
         m = parts[0] if len(parts) == 1 else np.minimum(parts[0], parts[1])
         m = np.broadcast_to(np.asarray(m, dtype=float), s.shape)
         if lo is not None and hi is not None:
-            width = np.broadcast_to(np.asarray(hi - lo, dtype=float), s.shape)
+            width = hi - lo
         else:
-            width = np.abs(np.broadcast_to(np.asarray(hi if hi is not None else lo, dtype=float), s.shape))
+            width = np.abs(hi if hi is not None else lo)
         with np.errstate(divide="ignore", invalid="ignore"):
-            n = np.where(width > 0, m / width, np.nan)
+            if np.ndim(width) == 0:  # constant bounds: one division, no mask (the same values)
+                n = m / width if width > 0 else np.full(s.shape, np.nan)
+            else:
+                n = np.where(width > 0, m / width, np.nan)
         margin = m if margin is None else np.minimum(margin, m)
         norm = n if norm is None else np.fmin(norm, n)
         if env is None:
-            env = (b.signal, np.broadcast_to(np.asarray(lo if lo is not None else -np.inf, float), s.shape),
-                   np.broadcast_to(np.asarray(hi if hi is not None else np.inf, float), s.shape))
+            elo, ehi = (lo if lo is not None else -np.inf), (hi if hi is not None else np.inf)
+            if broadcast:
+                elo = np.broadcast_to(np.asarray(elo, float), s.shape)
+                ehi = np.broadcast_to(np.asarray(ehi, float), s.shape)
+            env = (signal, elo, ehi)
     return margin, norm, env
 
 
@@ -194,11 +232,14 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
             psi = np.asarray(f.upper.bind(values)(cols), dtype=float) - cols[f.signal]
             psi = np.broadcast_to(psi, (n,)).astype(float)
 
+    gap_rows = np.flatnonzero(window.unknown_after) + 1
+
     def extend(a: np.ndarray) -> np.ndarray:
         """Insert an unknown sample after each gap, and one at an open end."""
-        out = np.insert(a, np.flatnonzero(window.unknown_after) + 1, np.nan)
+        out = np.insert(a, gap_rows, np.nan) if len(gap_rows) else a
         return np.append(out, np.nan) if window.open_end else out
 
+    window_end = _window_end(psi, n)  # shared by the six verdicts
     verdicts: list[Verdict] = []
     spread: dict[str, float] = {}
     # the window's end (h ≤ h_f) is taken on the nominal datum; only the bounds on h widen
@@ -221,19 +262,23 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
         spread[sp.id] = window.h_uncertainty if S.H in sp.signals(set(values)) else 0.0
         verdicts.append(_judge(sp.id, sp.name, sp.formula, margin, norm, psi, extend, window, t, x, h,
                                signal=env[0], envelope=(env[1], env[2]), invariant=True,
-                               spread=spread[sp.id], psi_spread=psi_spread))
+                               spread=spread[sp.id], psi_spread=psi_spread, window_end=window_end))
 
     if spec.formula is not None:
         f = spec.formula
         conj, nconj = np.full(n, np.inf), np.full(n, np.inf)
-        conj_lo, conj_hi = np.full(n, np.inf), np.full(n, np.inf)
         for cid in f.conjuncts:
             conj = np.minimum(conj, per_spec[cid])  # NaN propagates: unknown stays unknown
             nconj = np.minimum(nconj, norms[cid])
-            conj_lo = np.minimum(conj_lo, per_spec[cid] - spread.get(cid, 0.0))
-            conj_hi = np.minimum(conj_hi, per_spec[cid] + spread.get(cid, 0.0))
+        if any(spread.get(cid, 0.0) for cid in f.conjuncts):
+            conj_lo, conj_hi = np.full(n, np.inf), np.full(n, np.inf)
+            for cid in f.conjuncts:
+                conj_lo = np.minimum(conj_lo, per_spec[cid] - spread.get(cid, 0.0))
+                conj_hi = np.minimum(conj_hi, per_spec[cid] + spread.get(cid, 0.0))
+        else:  # no datum spread: both ends are the margin itself (x ± 0.0 == x)
+            conj_lo = conj_hi = conj
         phi = _judge(f.id, f.name, f.text, conj, nconj, psi, extend, window, t, x, h,
-                     bounds=(conj_lo, conj_hi), psi_spread=psi_spread)
+                     bounds=(conj_lo, conj_hi), psi_spread=psi_spread, window_end=window_end)
         if f.signal in unavailable:
             phi.status, phi.reason = UNKNOWN, unavailable[f.signal]
         else:
@@ -245,19 +290,27 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
 
 
 def _judge(sid, name, formula, margin, norm, psi, extend, window, t, x, h, signal="", envelope=None,
-           invariant=False, spread=0.0, psi_spread=0.0, bounds=None) -> Verdict:
+           invariant=False, spread=0.0, psi_spread=0.0, bounds=None, window_end=None) -> Verdict:
     """``bounds`` (or ``margin ± spread``) are the margins at the two ends of what the data
     allow (the datum's uncertainty); the verdict is decided only when both ends agree."""
     n = len(margin)
-    psi_eff = np.full(n, -np.inf) if psi is None else psi
-    done = np.flatnonzero(psi_eff >= 0)
-    end = int(done[0]) if len(done) else n
-    m_lo, m_hi = bounds if bounds is not None else (margin - spread, margin + spread)
+    psi_eff = psi
+    reached, end = window_end if window_end is not None else _window_end(psi, n)
+    if bounds is not None:
+        m_lo, m_hi = bounds
+    else:
+        m_lo, m_hi = (margin - spread, margin + spread) if spread else (margin, margin)
+    plain = m_lo is margin and m_hi is margin and not psi_spread  # no datum spread: one evaluation
     if invariant or psi is None:
         incomplete = bool(window.unknown_after[:end].any()) or (window.open_end and end == n)
-        value = invariant_interval(margin[:end], incomplete)[0]
-        lower = invariant_interval(m_lo[:end], incomplete)[1]
-        upper = invariant_interval(m_hi[:end], incomplete)[2]
+        if plain:
+            value, lower, upper = invariant_interval(margin[:end], incomplete)
+        else:
+            value = invariant_interval(margin[:end], incomplete)[0]
+            lower = invariant_interval(m_lo[:end], incomplete)[1]
+            upper = invariant_interval(m_hi[:end], incomplete)[2]
+    elif plain:
+        value, lower, upper = until_interval(extend(margin), extend(psi_eff))
     else:
         value = until_interval(extend(margin), extend(psi_eff))[0]
         lower = until_interval(extend(m_lo), extend(psi_eff - psi_spread))[1]
@@ -269,7 +322,7 @@ def _judge(sid, name, formula, margin, norm, psi, extend, window, t, x, h, signa
         if np.isnan(judged).any():
             reasons.append(f"{int(np.isnan(judged).sum())} samples lack a value")
         reasons.extend(window.gap_reasons)
-        if window.open_end and not len(done):
+        if window.open_end and not reached:
             reasons.append("the data end before h ≤ h_f")
         if (spread or psi_spread or bounds is not None) and window.h_uncertainty and not reasons:
             reasons.append(f"the margin is within the altitude datum's uncertainty (±{window.h_uncertainty:.1f} m)")
@@ -280,20 +333,33 @@ def _judge(sid, name, formula, margin, norm, psi, extend, window, t, x, h, signa
         first = {"t": float(t[i]), "x": float(x[i]) if x is not None else None,
                  "h": float(h[i]) if h is not None else None, "margin": float(judged[i])}
     intervals = _intervals(judged, t, x)
-    finite_norm = norm[:end][np.isfinite(norm[:end])] if norm is not None else np.array([])
+    worst_norm = None
+    if norm is not None and end:
+        w = float(np.min(norm[:end], where=np.isfinite(norm[:end]), initial=np.inf))
+        worst_norm = w if w < np.inf else None
     # a number when the data decide it exactly; an interval (lower, upper) otherwise
     exact = lower == upper or (np.isfinite(lower) and np.isfinite(upper))
     return Verdict(sid, name, formula, status, value if exact else None, lower, upper,
-                   float(finite_norm.min()) if len(finite_norm) else None, first, intervals,
+                   worst_norm, first, intervals,
                    "; ".join(reasons), margin, norm, signal, envelope)
+
+
+def _window_end(psi: np.ndarray | None, n: int) -> tuple[bool, int]:
+    """(ψ ≥ 0 met?, index of the first sample where it is, else n)."""
+    if psi is None:
+        return False, n
+    done = np.flatnonzero(psi >= 0)
+    return bool(len(done)), (int(done[0]) if len(done) else n)
 
 
 def _intervals(margin: np.ndarray, t: np.ndarray, x: np.ndarray | None) -> list[Interval]:
     bad = margin < 0
     if not bad.any():
         return []
-    edges = np.diff(np.concatenate([[0], bad.astype(np.int8), [0]]))
-    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    change = np.flatnonzero(bad[1:] != bad[:-1]) + 1  # where a run ends and the next begins
+    edges = np.concatenate([[0], change, [len(bad)]])
+    first_bad = 0 if bad[0] else 1  # runs alternate: bad, good, bad, ... from the first one
+    starts, stops = edges[first_bad:-1:2], edges[first_bad + 1::2] - 1
     out = []
     for a, b in zip(starts, stops):
         out.append(Interval(float(t[a]), float(t[b]), float(x[a]) if x is not None else np.nan,

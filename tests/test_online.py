@@ -305,3 +305,39 @@ def test_update_after_finish_is_an_error():
         mon.update({S.TIME: 1.0})
     with pytest.raises(RuntimeError):
         mon.finish(open_end=True)
+
+
+def test_long_trace_evaluated_in_blocks_equals_online():
+    """A trace longer than monitor.BLOCK (the offline evaluator's block size): blocks change nothing."""
+    from specmon import monitor
+
+    n = 3 * monitor.BLOCK + 123
+    rng = np.random.default_rng(7)
+    x = np.linspace(40_000, -300, n)
+    cols = {S.TIME: np.arange(n, dtype=float), S.X: x, S.Y: rng.normal(0, 30, n),
+            S.H: np.maximum((x + 304.8) * math.tan(math.radians(3)), 1.0) + rng.normal(0, 5, n),
+            S.U: rng.normal(51.3, 3, n), S.V: rng.normal(0, 1, n), S.W: rng.normal(2.6, 1.5, n)}
+    for c in (S.Y, S.W):
+        cols[c][rng.random(n) < 0.001] = np.nan
+    df = pd.DataFrame(cols)
+    gap_after = rng.random(n) < 0.0005
+    reasons = {i: f"gap {i}" for i in np.flatnonzero(gap_after)}
+    values = PAPER.values({"V_so": 39.5})
+    offline = evaluate(Window(Trace(df), gap_after, False, list(reasons.values())), PAPER, values)
+    mon = OnlineMonitor(PAPER, values)
+    update = mon.update
+    for i, row in enumerate(df.to_dict("records")):
+        update(row)
+        if gap_after[i]:
+            mon.mark_gap(reasons[i])
+    assert_same_verdicts(offline, mon.finish(open_end=False))
+    assert sum(len(v.intervals) for v in offline) > 10  # many violations to agree on
+    # and the per-sample margins and envelopes are those of one whole-array evaluation
+    blocks = {v.id: v for v in offline}
+    monkey = pytest.MonkeyPatch()
+    monkey.setattr(monitor, "BLOCK", 10 * n)
+    try:
+        whole = evaluate(Window(Trace(df), gap_after, False, list(reasons.values())), PAPER, values)
+    finally:
+        monkey.undo()
+    assert_same_verdicts(whole, list(blocks.values()))
