@@ -100,3 +100,20 @@ def test_fleet_with_a_bad_file(tmp_path):
     assert "<b>X</b>" not in raw
     root = ET.parse(tmp_path / "f.xml").getroot()
     assert len(root.findall("testsuite")) == 3 and root.get("errors") == "1"
+
+
+def test_hostile_callsign_in_a_real_file_is_escaped_everywhere(tmp_path):
+    evil = "<script>alert(1)</script>"
+    src = tmp_path / f"{evil}.csv".replace("/", "_")
+    src.write_text(LANDED.read_text().replace("EJU186H", evil))
+    html_path, xml_path = tmp_path / "r.html", tmp_path / "r.xml"
+    rc, out, err = run_cli("check", str(src), "--aircraft", "A320", "--html", str(html_path),
+                           "--junit", str(xml_path))
+    assert rc in (0, 1), err
+    assert evil in out  # the terminal prints it as text
+    raw = html_path.read_text(encoding="utf-8")
+    assert "<script>" not in raw and "&lt;script&gt;alert(1)&lt;/script&gt;" in raw
+    page = parse(html_path)
+    assert evil in " ".join(page.text) and len(page.images) >= 2
+    suite = ET.parse(xml_path).getroot().find("testsuite")
+    assert suite.get("name").startswith(evil)

@@ -100,3 +100,9 @@ def test_narrow_fleet_table_fits_80_columns_and_lists_errors_after_it():
     bad = next(line for line in lines if "BAD1" in line)
     assert bad.lstrip().startswith("BAD1_20211007.csv") and bad.count("✗") == 3 and "-2.20 Φ3" in bad
     assert "broken.csv: flights/broken.csv:line 3: not a number" in text
+
+
+def test_a_flight_that_could_not_be_judged_says_why():
+    text = plain(render_flight, F.failed_flight(error="flights/broken.csv:line 3: not a number"))
+    assert "error: flights/broken.csv:line 3: not a number" in text
+    assert "approach" not in text

@@ -212,8 +212,11 @@ def approach_figures(a: ApproachResult) -> list[tuple[str, str]]:
                         "threshold; violating samples in red.", _png(fig)))
         fig = profile_figure(a)
         if fig is not None:
-            out.append(("Vertical profile against the 3° glidepath and the Φ5 cone; horizontal profile against "
-                        "the centreline and the Φ4 cone. Bold: the judged window.", _png(fig)))
+            alpha = a.parameters.get("alpha")
+            path = f"the {alpha:g}° glidepath" if C.finite(alpha) else "the glidepath"
+            out.append((f"Vertical profile against {path} and the Φ5 cone; horizontal profile against "
+                        "the centreline and the Φ4 cone. Bold: the judged window; hatched: gaps in the data.",
+                        _png(fig)))
         fig = attitude_figure(a)
         if fig is not None:
             out.append(("Attitude and angular rates over the distance to the threshold.", _png(fig)))
