@@ -1,0 +1,272 @@
+"""Rendering of the runway scene as the camera sees it.
+
+The ground is a plane, so each texture maps to the image through one homography
+(texture pixel -> ground point -> image pixel) and ``cv2.warpPerspective`` renders it
+exactly; the sky is the half of the image whose rays point upwards.  Two textures:
+
+* the runway texture (paved surface with its ICAO markings, asphalt blotches, skid marks
+  in the touchdown zone, and a strip of fine grass around it) at 0.2 m per texel with a
+  mip pyramid, so that the far runway is not aliased;
+* the terrain, a tileable multi-scale noise texture of fields at 2 m per texel, repeated
+  to the horizon (``BORDER_WRAP``).
+
+Atmospheric haze (Koschmieder's law, contrast 2 %: extinction 3.912 / visibility) joins
+ground and sky at the horizon; fog is the same law with a short visibility.  The image is
+grey-scale (one channel), as SIFT needs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from . import markings as mk
+from .geometry import Camera, Pose
+
+ASPHALT = 78.0
+PAINT = 225.0
+GRASS = 105.0
+HAZE = 200.0
+ZENITH = 150.0
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    """Image and camera disturbances (the falsifier's knobs); the defaults are a clean camera."""
+
+    brightness: float = 0.0  # grey levels added
+    contrast: float = 1.0  # gain about mid-grey
+    blur_px: float = 0.0  # Gaussian sigma, pixels (defocus, motion)
+    noise_std: float = 0.0  # sensor noise, grey levels
+    visibility_m: float = 30000.0  # meteorological visibility: fog / haze
+    glare: float = 0.0  # peak grey levels of a sun glare blob (plus a veil of a third of it)
+    glare_xy: tuple[float, float] = (0.75, 0.2)  # its centre, fractions of width and height
+    glare_radius: float = 0.2  # its radius, fraction of the image width
+    misalignment_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)  # mount roll, pitch, yaw error
+    latency_s: float = 0.0  # age of the image when the estimator gets it
+    drop_prob: float = 0.0  # probability that a frame is lost
+
+    @property
+    def image_only(self) -> bool:
+        return self.misalignment_deg == (0.0, 0.0, 0.0)
+
+
+def _spectral_noise(rng: np.random.Generator, shape: tuple[int, int], slope: float,
+                    lo: float = 0.0) -> np.ndarray:
+    """Periodic (tileable) noise with power ~ 1/f^slope, zero mean, unit std."""
+    white = rng.standard_normal(shape)
+    fy = np.fft.fftfreq(shape[0])[:, None]
+    fx = np.fft.rfftfreq(shape[1])[None, :]
+    f = np.sqrt(fx**2 + fy**2)
+    f[0, 0] = 1.0
+    amp = f ** (-slope / 2.0)
+    amp[f < lo] = 0.0
+    amp[0, 0] = 0.0
+    out = np.fft.irfft2(np.fft.rfft2(white) * amp, s=shape)
+    return (out - out.mean()) / (out.std() + 1e-12)
+
+
+def _numerals(text: str, height_px: int, width_px: int) -> np.ndarray:
+    import cv2
+
+    canvas = np.zeros((64, 48 * max(1, len(text))), np.uint8)
+    cv2.putText(canvas, text, (2, 56), cv2.FONT_HERSHEY_SIMPLEX, 2.0, 255, 7, cv2.LINE_AA)
+    ys, xs = np.nonzero(canvas)
+    if len(xs) == 0:
+        return np.zeros((height_px, width_px), np.float32)
+    glyph = canvas[ys.min():ys.max() + 1, xs.min():xs.max() + 1]
+    return cv2.resize(glyph, (width_px, height_px), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
+
+
+@dataclass
+class RunwayScene:
+    """The world the camera looks at: one runway on flat terrain."""
+
+    geometry: mk.RunwayGeometry
+    seed: int = 0
+    runway_res_m: float = 0.2
+    terrain_res_m: float = 2.0
+    margin_m: float = 25.0  # fine grass around the paved area, part of the runway texture
+    mip_levels: int = 6
+    _grid_cache: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def of(cls, runway, seed: int = 0) -> "RunwayScene":
+        return cls(mk.RunwayGeometry.of(runway), seed)
+
+    # ---- textures -------------------------------------------------------------------
+    @cached_property
+    def runway_origin(self) -> tuple[float, float]:
+        return -60.0, -(self.geometry.width_m / 2 + self.margin_m)
+
+    @cached_property
+    def runway_pyramid(self) -> list[np.ndarray]:
+        """Mip levels of the runway texture: (rows along N, cols along E, 2 = grey, alpha)."""
+        import cv2
+
+        g, res = self.geometry, self.runway_res_m
+        n0, e0 = self.runway_origin
+        rows = int(math.ceil((g.length_m + 120.0) / res))
+        cols = int(math.ceil(-2 * e0 / res))
+        rng = np.random.default_rng(self.seed)
+        n = n0 + res * np.arange(rows)[:, None]
+        e = e0 + res * np.arange(cols)[None, :]
+        paved = (n >= -0.0) & (n <= g.length_m) & (np.abs(e) <= g.width_m / 2)
+        blotch = cv2.resize(_spectral_noise(rng, (rows // 8, max(8, cols // 8)), 2.2),
+                            (cols, rows), interpolation=cv2.INTER_CUBIC)
+        grain = cv2.GaussianBlur(rng.standard_normal((rows, cols)).astype(np.float32), (0, 0), 1.2)
+        asphalt = ASPHALT + 9.0 * blotch + 5.0 * grain
+        ap_start = mk.aiming_point(g.length_m)[0]
+        for side in (-1.0, 1.0):  # tyre marks where wheels touch down
+            lane = np.exp(-0.5 * ((e - side * 2.6) / 1.2) ** 2)
+            along = ((n > ap_start - 60) & (n < ap_start + 300)) * np.exp(-((n - ap_start - 40) / 180.0) ** 2)
+            streak = cv2.GaussianBlur(rng.standard_normal((rows, cols)).astype(np.float32), (1, 0), sigmaX=0.6,
+                                      sigmaY=25.0)
+            asphalt -= 28.0 * lane * along * np.clip(0.6 + streak, 0, None)
+        paint = np.zeros((rows, cols), np.float32)
+        for r0, r1, c0, c1 in mk.paint(g):
+            i0, i1 = int(round((r0 - n0) / res)), int(round((r1 - n0) / res))
+            j0, j1 = int(round((c0 - e0) / res)), int(round((c1 - e0) / res))
+            paint[max(i0, 0):i1, max(j0, 0):j1] = 1.0
+        h_px = int(round(9.0 / res))
+        for ident, far in ((g.ident, False), (g.reciprocal_ident, True)):
+            if not ident:
+                continue
+            w_px = int(round(min(3.5 * len(ident), g.width_m - 8.0) / res))
+            glyph = np.flipud(_numerals(ident, h_px, w_px))  # read from the approach: top is far
+            if far:
+                glyph = glyph[::-1, ::-1]
+            i0 = int(round((mk.DESIGNATION_N[0] - n0) / res)) if not far else \
+                int(round((g.length_m - mk.DESIGNATION_N[1] - n0) / res))
+            j0 = cols // 2 - w_px // 2
+            sub = paint[i0:i0 + h_px, j0:j0 + w_px]
+            np.maximum(sub, glyph[:sub.shape[0], :sub.shape[1]], out=sub)
+        worn = 0.85 + 0.15 * np.clip(1 + 0.5 * blotch, 0, 1)
+        surface = asphalt + paint * worn * (PAINT - asphalt)
+        grass = GRASS + 10.0 * blotch + 9.0 * grain
+        grey = np.where(paved, surface, grass).astype(np.float32)
+        # fade into the terrain over the outer 8 m of the grass strip
+        dist_out = np.minimum(np.minimum(n - n0, (n0 + rows * res) - n), np.minimum(e - e0, (e0 + cols * res) - e))
+        alpha = np.clip(dist_out / 8.0, 0.0, 1.0).astype(np.float32)
+        level = np.dstack([grey, alpha])
+        pyramid = [level]
+        for _ in range(1, self.mip_levels):
+            level = cv2.pyrDown(level)
+            pyramid.append(level)
+        return pyramid
+
+    @cached_property
+    def terrain_pyramid(self) -> list[np.ndarray]:
+        import cv2
+
+        rng = np.random.default_rng(self.seed + 1)
+        size = 1024
+        fields = _spectral_noise(rng, (size, size), 3.0)
+        patch = np.round(fields * 1.5) / 1.5  # a patchwork of fields
+        detail = _spectral_noise(rng, (size, size), 1.4)
+        level = (GRASS + 12.0 * patch + 9.0 * detail).astype(np.float32)
+        pyramid = [level]
+        for _ in range(1, self.mip_levels):
+            level = cv2.resize(level, (level.shape[1] // 2, level.shape[0] // 2), interpolation=cv2.INTER_AREA)
+            pyramid.append(level)
+        return pyramid
+
+    # ---- rendering ------------------------------------------------------------------
+    def _rays(self, camera: Camera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        key = camera.intrinsics
+        if key not in self._grid_cache:
+            k = camera.intrinsics
+            u = (np.arange(k.width, dtype=np.float32) - k.cx) / k.f
+            v = (np.arange(k.height, dtype=np.float32) - k.cy) / k.f
+            uu, vv = np.meshgrid(u, v)
+            self._grid_cache[key] = (uu, vv, np.sqrt(uu * uu + vv * vv + 1.0))
+        return self._grid_cache[key]
+
+    @staticmethod
+    def _level(footprint_m: float, res_m: float, levels: int) -> int:
+        if footprint_m <= res_m:
+            return 0
+        return int(min(levels - 1, math.floor(math.log2(footprint_m / res_m))))
+
+    def render(self, camera: Camera, pose: Pose, disturbances: Disturbances | None = None,
+               rng: np.random.Generator | None = None) -> np.ndarray:
+        """Grey-scale uint8 image (height, width) of the scene from ``camera`` on ``pose``."""
+        import cv2
+
+        d = disturbances or Disturbances()
+        k = camera.intrinsics
+        size = (k.width, k.height)
+        hg = camera.ground_homography(pose)
+        r_wc, centre = camera.camera_in_world(pose)
+        h_cam = max(-centre[2], 0.05)
+        # texel footprint: the distance to the runway's near end over the focal length
+        dist = math.hypot(max(abs(centre[0]), h_cam), centre[1])
+        flags = cv2.INTER_LINEAR
+
+        lt = self._level(dist / k.f, self.terrain_res_m, self.mip_levels)
+        tres = self.terrain_res_m * 2**lt
+        t_terrain = np.array([[0.0, tres, -1000.0], [tres, 0.0, -1000.0], [0, 0, 1]])
+        terrain = cv2.warpPerspective(self.terrain_pyramid[lt], hg @ t_terrain, size, flags=flags,
+                                      borderMode=cv2.BORDER_WRAP)
+        lr = self._level(dist / k.f, self.runway_res_m, self.mip_levels)
+        rres = self.runway_res_m * 2**lr
+        n0, e0 = self.runway_origin
+        # pyrDown keeps texel centres at 2i + 0.5 of the finer level
+        off = 0.5 * (rres - self.runway_res_m)
+        t_runway = np.array([[0.0, rres, n0 + off], [rres, 0.0, e0 + off], [0, 0, 1]])
+        rw = cv2.warpPerspective(self.runway_pyramid[lr], hg @ t_runway, size, flags=flags,
+                                 borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
+        alpha = rw[..., 1]
+        ground = terrain + alpha * (rw[..., 0] - terrain)
+
+        uu, vv, norm = self._rays(camera)
+        down = (r_wc[2, 0] * uu + r_wc[2, 1] * vv + r_wc[2, 2]).astype(np.float32)
+        is_ground = down > 1e-6
+        slant = np.where(is_ground, h_cam * norm / np.maximum(down, 1e-6), np.float32(1e9))
+        extinction = np.float32(3.912 / max(d.visibility_m, 1.0))
+        fade = 1.0 - np.exp(-extinction * slant)
+        ground = ground + fade * (HAZE - ground)
+        sin_el = np.clip(-down / norm, 0.0, 1.0)
+        sky_fog = 1.0 - math.exp(-3.912 * 3000.0 / max(d.visibility_m, 1.0))
+        sky = HAZE + (ZENITH - HAZE) * np.sqrt(sin_el) * (1.0 - sky_fog)
+        img = np.where(is_ground, ground, sky).astype(np.float32)
+
+        img = cv2.GaussianBlur(img, (0, 0), 0.5)  # optics: a camera never images a perfect step
+        if d.blur_px > 0:
+            img = cv2.GaussianBlur(img, (0, 0), d.blur_px)
+        if d.contrast != 1.0 or d.brightness != 0.0:
+            img = (img - 128.0) * d.contrast + 128.0 + d.brightness
+        if d.glare > 0:
+            gx, gy = d.glare_xy[0] * k.width, d.glare_xy[1] * k.height
+            r2 = ((uu * k.f + k.cx - gx) ** 2 + (vv * k.f + k.cy - gy) ** 2) / (d.glare_radius * k.width) ** 2
+            img = img + d.glare * (np.exp(-0.5 * r2) + 1.0 / 3.0)
+        if d.noise_std > 0:
+            rng = rng if rng is not None else np.random.default_rng(0)
+            img = img + rng.standard_normal(img.shape, dtype=np.float32) * np.float32(d.noise_std)
+        return np.clip(img + 0.5, 0, 255).astype(np.uint8)
+
+    def runway_polygon(self, camera: Camera, pose: Pose) -> np.ndarray | None:
+        """Image polygon of the paved runway (clipped to in front of the camera), or None."""
+        return visible_polygon(camera, pose, mk.corners(self.geometry))
+
+
+def visible_polygon(camera: Camera, pose: Pose, quad_w: np.ndarray, near: float = 0.5) -> np.ndarray | None:
+    """Pixels of a world polygon after clipping it to the half-space in front of the camera."""
+    r_cw, t = camera.extrinsics(pose)
+    pc = np.asarray(quad_w, float) @ r_cw.T + t
+    out = []
+    n = len(pc)
+    for i in range(n):  # Sutherland-Hodgman against z = near
+        a, b = pc[i], pc[(i + 1) % n]
+        if a[2] >= near:
+            out.append(a)
+        if (a[2] >= near) != (b[2] >= near):
+            s = (near - a[2]) / (b[2] - a[2])
+            out.append(a + s * (b - a))
+    if len(out) < 3:
+        return None
+    pts = np.array(out) @ camera.k.T
+    return pts[:, :2] / pts[:, 2:3]

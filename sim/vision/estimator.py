@@ -1,0 +1,127 @@
+"""The vision pipeline: frame -> landmarks -> pose (paper §II.A), one frame at a time."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..camera import Camera, Pose
+from .features import detect
+from .localise import Localiser, PredictedLocaliser
+from .pose import PoseConfig, refine_with_height, solve_pose
+from .references import ReferenceStack
+from .register import RegisterConfig, landmarks_in_frame, refine_ecc, register
+from .tracker import LandmarkTracker, TrackerConfig
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    register: RegisterConfig = field(default_factory=RegisterConfig)
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    pose: PoseConfig = field(default_factory=PoseConfig)
+    lost_frames_cold: int = 3  # after this many frames without the runway, drop the warm start
+    # a pose that moves further than this from the previous one in one frame is a false
+    # registration (the aircraft cannot): deg, and m plus a fraction of the distance
+    jump_deg: float = 4.0
+    jump_x: tuple[float, float] = (10.0, 0.05)
+    jump_yh: tuple[float, float] = (3.0, 0.01)
+
+
+@dataclass(frozen=True)
+class Estimate:
+    t: float
+    valid: bool
+    pose: Pose | None
+    confidence: float
+    reason: str = ""  # why not valid
+    ref_index: int = -1
+    landmark_set: str = ""
+    landmarks_px: np.ndarray | None = None
+    replaced: int = 0  # landmarks replaced by the Kalman prediction
+    inliers: int = 0
+    pose_vision: Pose | None = None  # before the barometer feedback
+
+
+class VisionEstimator:
+    """Stateful: call :meth:`reset` before a run, then :meth:`process` for each frame in order."""
+
+    def __init__(self, stack: ReferenceStack, camera: Camera, config: EstimatorConfig = EstimatorConfig(),
+                 localiser: Localiser | None = None):
+        self.stack, self.camera, self.cfg = stack, camera, config
+        self.localiser = localiser or PredictedLocaliser()
+        self.tracker = LandmarkTracker(config.tracker)
+        self.reset()
+
+    def reset(self, x_hint: float | None = None) -> None:
+        """``x_hint``: the distance to the threshold at engagement (from the instruments)."""
+        start = 0 if x_hint is None else max(0, self.stack.nearest(x_hint) - 1)
+        self.best = start
+        self.h_ground: np.ndarray | None = None
+        self.prior: Pose | None = None
+        self.lost = 0
+        self.tracker.reset()
+
+    def _fail(self, t: float, reason: str) -> Estimate:
+        self.lost += 1
+        if self.lost >= self.cfg.lost_frames_cold:
+            self.h_ground, self.prior = None, None
+            self.tracker.reset()
+        return Estimate(t, False, None, 0.0, reason, self.best)
+
+    def process(self, image: np.ndarray, t: float, h_baro: float | None = None,
+                x_hint: float | None = None) -> Estimate:
+        """``x_hint``: the distance predicted from the last estimate and the measured speed.
+
+        The paper advances the best index every frame; here it is advanced to the reference
+        before the predicted distance, so that the search over it and the two after it
+        brackets the aircraft at any frame rate."""
+        if x_hint is not None and math.isfinite(x_hint):
+            self.best = max(self.best, self.stack.nearest(x_hint) - 1)
+            # the landmark switch (paper: corners down to 20 m) on the predicted distance
+            if x_hint < self.stack.config.switch_x_m:
+                while self.best + 1 < len(self.stack) and self.stack[self.best].landmark_set == "corners":
+                    self.best += 1
+        ref = self.stack[self.best]
+        roi = self.localiser.locate(image, ref, self.h_ground)
+        if roi is None:
+            return self._fail(t, "runway not in view")
+        pts, desc = detect(image, roi, self.stack.config.features, ref.scale)
+        reg = register(self.stack, self.best, pts, desc, self.h_ground, self.cfg.register)
+        if reg is None:
+            return self._fail(t, "runway not found")
+        ref = self.stack[reg.ref_index]
+        if self.cfg.register.refine:
+            reg = refine_ecc(reg, ref, image, self.cfg.register)
+        detected = landmarks_in_frame(reg, ref)
+        pixels, replaced = self.tracker.update(t, ref.landmark_set, detected)
+        world = self.stack.landmarks_w[ref.landmark_set]
+        pose = solve_pose(self.camera, world, pixels, self.cfg.pose, self.prior)
+        if pose is None or not _plausible(pose):
+            return self._fail(t, "no plausible pose")
+        if self.prior is not None and _jumped(pose, self.prior, self.cfg):
+            return self._fail(t, "pose jump")
+        vision_pose = pose
+        if h_baro is not None and math.isfinite(h_baro):
+            pose = refine_with_height(self.camera, world, pixels, pose, h_baro, self.cfg.pose)
+        # the most-matches rule alone lets the index run ahead of the aircraft (closer
+        # references have more features); never keep an index past the reference nearest
+        # to the estimated distance
+        self.best = max(self.best, min(reg.ref_index, self.stack.nearest(pose.x)))
+        self.h_ground, self.prior, self.lost = reg.h_frame_ground, pose, 0
+        confidence = min(1.0, reg.inliers / 30.0) * (1.0 - replaced.mean())
+        return Estimate(t, True, pose, float(confidence), "", reg.ref_index, ref.landmark_set, pixels,
+                        int(replaced.sum()), reg.inliers, vision_pose)
+
+
+def _jumped(p: Pose, prior: Pose, cfg: EstimatorConfig) -> bool:
+    d = max(abs(prior.x), 1.0)
+    return (abs(p.x - prior.x) > cfg.jump_x[0] + cfg.jump_x[1] * d
+            or abs(p.y - prior.y) > cfg.jump_yh[0] + cfg.jump_yh[1] * d
+            or abs(p.h - prior.h) > cfg.jump_yh[0] + cfg.jump_yh[1] * d
+            or max(abs(p.phi - prior.phi), abs(p.theta - prior.theta), abs(p.psi - prior.psi)) > cfg.jump_deg)
+
+
+def _plausible(p: Pose) -> bool:
+    return p.h > -2.0 and abs(p.phi) < 60 and abs(p.theta) < 45 and abs(p.psi) < 60 and abs(p.y) < 500

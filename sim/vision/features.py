@@ -1,0 +1,75 @@
+"""SIFT features inside a region of interest.
+
+OpenCV's SIFT doubles the image before building its pyramid; on a 640x480 frame that
+costs ~90 ms on one core, three times the frame budget.  Detecting on the region of
+interest (the rough runway localisation) scaled so that its longer side is at most
+``max_side`` pixels keeps the cost to a few milliseconds, and the sub-pixel keypoints,
+averaged by the homography fit over many matches, still place the landmarks to a
+fraction of a pixel (measured in tests/test_vision_register.py).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FeatureConfig:
+    nfeatures: int = 400
+    contrast_threshold: float = 0.02  # below OpenCV's 0.04: the runway paint on asphalt is low contrast far out
+    edge_threshold: float = 10.0
+    sigma: float = 1.6
+    max_side: int = 400  # longer side of the region after scaling, pixels
+    min_side: int = 160  # regions smaller than this are enlarged (far runway: a few dozen pixels)
+    max_scale: float = 3.0
+
+
+_SIFT: dict = {}
+
+
+def _sift(cfg: FeatureConfig):
+    import cv2
+
+    # a cache of detector objects, not of results: creating one costs ~1 ms
+    if cfg not in _SIFT:
+        _SIFT[cfg] = cv2.SIFT_create(nfeatures=cfg.nfeatures, contrastThreshold=cfg.contrast_threshold,
+                                     edgeThreshold=cfg.edge_threshold, sigma=cfg.sigma)
+    return _SIFT[cfg]
+
+
+def detection_scale(roi: tuple[int, int, int, int], cfg: FeatureConfig = FeatureConfig()) -> float:
+    """Resampling factor for a region: small regions are enlarged, large ones reduced.
+
+    A reference keeps its factor and frames matched against it are resampled by the same
+    one, so that both are detected at the same scale of the runway."""
+    side = max(roi[2] - roi[0], roi[3] - roi[1], 1)
+    if side > cfg.max_side:
+        return cfg.max_side / side
+    if side < cfg.min_side:
+        return min(cfg.min_side / side, cfg.max_scale)
+    return 1.0
+
+
+def detect(image: np.ndarray, roi: tuple[int, int, int, int], cfg: FeatureConfig = FeatureConfig(),
+           scale: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Keypoint pixels (n, 2, full-image coordinates) and descriptors (n, 128) inside ``roi``."""
+    import cv2
+
+    x0, y0, x1, y1 = roi
+    if x1 - x0 < 8 or y1 - y0 < 8:
+        return np.zeros((0, 2), np.float32), np.zeros((0, 128), np.float32)
+    crop = image[y0:y1, x0:x1]
+    if scale is None:
+        scale = detection_scale(roi, cfg)
+    if scale != 1.0:
+        interp = cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR
+        crop = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=interp)
+    kps, desc = _sift(cfg).detectAndCompute(crop, None)
+    if desc is None or not kps:
+        return np.zeros((0, 2), np.float32), np.zeros((0, 128), np.float32)
+    pts = np.array([k.pt for k in kps], np.float32)
+    # resize maps pixel centres as (p + 0.5) * s - 0.5
+    pts = (pts + 0.5) / scale - 0.5 + np.array([x0, y0], np.float32)
+    return pts, desc.astype(np.float32)

@@ -1,0 +1,77 @@
+"""Rough localisation of the runway in the frame (paper §II.A, step 1).
+
+The paper masks the image with a YOLO box; no pre-trained weights can be had here, so the
+default stage predicts the box from the previous estimate: the reference's runway region,
+carried into this frame by the previous frame's ground homography (the runway moves little
+between frames at 30 Hz).  On a cold start (first frame, after a loss) it takes the
+reference's own region with a wide margin, which holds while the aircraft is near the
+approach path.  Any object with ``locate(...)`` can replace it (a detector trained on
+rendered frames, say).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from .references import Reference
+
+Roi = tuple[int, int, int, int]
+
+
+class Localiser(Protocol):
+    def locate(self, image: np.ndarray, ref: Reference, h_ground_prev: np.ndarray | None) -> Roi | None:
+        """Region of the frame (x0, y0, x1, y1) that holds the runway, or None if it is not in view."""
+
+
+def _bbox(pts: np.ndarray, margin: float, size: tuple[int, int]) -> Roi | None:
+    w, h = size
+    x0, y0 = pts.min(axis=0) - margin
+    x1, y1 = pts.max(axis=0) + margin
+    x0, y0, x1, y1 = int(max(np.floor(x0), 0)), int(max(np.floor(y0), 0)), int(min(np.ceil(x1), w)), \
+        int(min(np.ceil(y1), h))
+    if x1 - x0 < 8 or y1 - y0 < 8:
+        return None
+    return x0, y0, x1, y1
+
+
+@dataclass(frozen=True)
+class PredictedLocaliser:
+    margin_px: float = 12.0
+    cold_margin_px: float = 60.0
+    cold_grow: float = 0.5  # the cold region grows by this fraction of its size on each side
+
+    def locate(self, image: np.ndarray, ref: Reference, h_ground_prev: np.ndarray | None) -> Roi | None:
+        size = (image.shape[1], image.shape[0])
+        x0, y0, x1, y1 = ref.roi
+        box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
+        if h_ground_prev is None:
+            grow = self.cold_grow * max(x1 - x0, y1 - y0) + self.cold_margin_px
+            return _bbox(box, grow, size)
+        poly = project_clipped(h_ground_prev, ref.region_w[:, :2])
+        if poly is None:  # the region is behind the camera: not in view
+            return None
+        return _bbox(poly, max(self.margin_px, ref.margin_px), size)
+
+
+def project_clipped(h_ground: np.ndarray, quad_ne: np.ndarray, near: float = 1e-3) -> np.ndarray | None:
+    """Image of a ground polygon through a ground homography, clipped to in front of the camera.
+
+    For H = K [r1 r2 t] the third homogeneous coordinate of a ground point is its depth along
+    the optical axis, so clipping at w > 0 is clipping at the camera's image plane."""
+    hom = np.c_[quad_ne, np.ones(len(quad_ne))] @ h_ground.T  # h_ground oriented: register.orient
+    out = []
+    n = len(hom)
+    for i in range(n):
+        a, b = hom[i], hom[(i + 1) % n]
+        if a[2] > near:
+            out.append(a)
+        if (a[2] > near) != (b[2] > near):
+            s = (near - a[2]) / (b[2] - a[2])
+            out.append(a + s * (b - a))
+    if len(out) < 3:
+        return None
+    pts = np.array(out)
+    return pts[:, :2] / pts[:, 2:3]

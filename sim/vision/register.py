@@ -1,0 +1,196 @@
+"""Registration of a frame against the reference stack: SIFT matches, robust homography,
+best-index search (paper §II.A, step 2).
+
+The paper fits the homography by ADMM/BCD warm-started from the previous frame.  Here the
+warm start is the previous frame's ground-to-image homography: composed with a reference's
+own ground homography it predicts where each reference keypoint lands in this frame, matches
+that disagree with the prediction by more than ``guide_px`` are dropped, and the homography
+is re-fitted by iterated least squares (OpenCV's Levenberg-Marquardt fit on the inliers).
+Without a usable warm start (first frame, after a loss) it falls back to RANSAC.
+
+The feature homography places the landmarks to about a pixel; the paper's orientation
+errors (0.05°, half a pixel here) need better, so the homography is then refined on the
+image intensities themselves (OpenCV's ECC, ``cv2.findTransformECC`` with a homography
+motion model), started from the feature homography: direct registration of the reference's
+runway region onto the frame, to about a tenth of a pixel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .references import Reference, ReferenceStack
+
+
+@dataclass(frozen=True)
+class RegisterConfig:
+    ratio: float = 0.8  # Lowe's ratio test
+    guide_px: float = 12.0  # warm-start gate on predicted match positions
+    inlier_px: float = 2.0
+    ransac_px: float = 3.0
+    min_inliers: int = 10
+    lookahead: int = 2  # the previous best reference and the two after it
+    refine: bool = True  # intensity (ECC) refinement of the chosen homography
+    ecc_side: int = 200  # templates are scaled so that their longer side is about this
+    ecc_iterations: int = 30
+    ecc_min_correlation: float = 0.6
+
+
+@dataclass(frozen=True)
+class Registration:
+    ref_index: int
+    h_frame_ref: np.ndarray  # reference pixel -> frame pixel
+    h_frame_ground: np.ndarray  # ground (N, E, 1) -> frame pixel
+    inliers: int
+    matches: int
+    rms_px: float
+
+
+def match(desc_frame: np.ndarray, desc_ref: np.ndarray, ratio: float) -> np.ndarray:
+    """(m, 2) index pairs (frame, reference) passing the ratio test."""
+    import cv2
+
+    if len(desc_frame) < 2 or len(desc_ref) < 2:
+        return np.zeros((0, 2), int)
+    knn = cv2.BFMatcher(cv2.NORM_L2).knnMatch(desc_frame, desc_ref, k=2)
+    pairs = [(m[0].queryIdx, m[0].trainIdx) for m in knn if len(m) == 2 and m[0].distance < ratio * m[1].distance]
+    return np.array(pairs, int).reshape(-1, 2)
+
+
+def orient(h: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Scale ``h`` to unit norm with the sign that gives the points ``pts`` positive depth.
+
+    A homography is defined up to scale, sign included; normalising by h[2,2] flips it
+    whenever the origin it maps lies behind the camera (the threshold, once passed), and
+    the sign is what says whether a ground point is in front of the camera."""
+    h = h / np.linalg.norm(h)
+    w = np.c_[pts, np.ones(len(pts))] @ h[2]
+    return -h if np.median(w) < 0 else h
+
+
+def _transfer(h: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    p = np.c_[pts, np.ones(len(pts))] @ h.T
+    return p[:, :2] / p[:, 2:3]
+
+
+def fit_homography(src: np.ndarray, dst: np.ndarray, h0: np.ndarray | None, cfg: RegisterConfig
+                   ) -> tuple[np.ndarray | None, np.ndarray]:
+    """Homography src -> dst and its inlier mask; warm-started from ``h0`` when given."""
+    import cv2
+
+    if len(src) < 4:
+        return None, np.zeros(len(src), bool)
+    h = None
+    if h0 is not None:
+        keep = np.linalg.norm(_transfer(h0, src) - dst, axis=1) < cfg.guide_px
+        if keep.sum() >= cfg.min_inliers:
+            h = h0
+            gate = cfg.guide_px
+            for _ in range(3):  # iterated least squares with a shrinking gate
+                if keep.sum() < 4:
+                    break
+                h_new, _ = cv2.findHomography(src[keep], dst[keep], 0)
+                if h_new is None:
+                    break
+                h = h_new
+                gate = max(cfg.inlier_px, gate / 2.5)
+                keep = np.linalg.norm(_transfer(h, src) - dst, axis=1) < gate
+    if h is None:
+        h, mask = cv2.findHomography(src, dst, cv2.RANSAC, cfg.ransac_px, maxIters=2000, confidence=0.999)
+        if h is None:
+            return None, np.zeros(len(src), bool)
+        keep = np.linalg.norm(_transfer(h, src) - dst, axis=1) < cfg.inlier_px
+        if keep.sum() >= 4:
+            h_ls, _ = cv2.findHomography(src[keep], dst[keep], 0)
+            if h_ls is not None:
+                h = h_ls
+                keep = np.linalg.norm(_transfer(h, src) - dst, axis=1) < cfg.inlier_px
+    return h, keep
+
+
+def register_one(ref: Reference, pts: np.ndarray, desc: np.ndarray, h_ground_prev: np.ndarray | None,
+                 cfg: RegisterConfig) -> Registration | None:
+    pairs = match(desc, ref.descriptors, cfg.ratio)
+    if len(pairs) < cfg.min_inliers:
+        return None
+    dst, src = pts[pairs[:, 0]].astype(np.float64), ref.points[pairs[:, 1]].astype(np.float64)
+    h0 = None if h_ground_prev is None else h_ground_prev @ np.linalg.inv(ref.ground_h)
+    h, keep = fit_homography(src, dst, h0, cfg)
+    if h is None or keep.sum() < cfg.min_inliers:
+        return None
+    err = np.linalg.norm(_transfer(h, src[keep]) - dst[keep], axis=1)
+    h = orient(h, ref.points)
+    hg = orient(h @ ref.ground_h, ref.region_w[:, :2])
+    return Registration(ref.index, h, hg, int(keep.sum()), len(pairs), float(np.sqrt(np.mean(err**2))))
+
+
+def register(stack: ReferenceStack, best: int, pts: np.ndarray, desc: np.ndarray,
+             h_ground_prev: np.ndarray | None, cfg: RegisterConfig = RegisterConfig()) -> Registration | None:
+    """Best registration among the reference at ``best`` and the ``lookahead`` after it.
+
+    The paper keeps the reference with the most matches.  Our references closer in hold
+    more features (their runway is larger), which drove the index ahead of the aircraft;
+    counting inliers as a fraction of the reference's features removes that bias.  Ties
+    go to the earlier reference, so the result is deterministic."""
+    found, score = None, -1.0
+    for i in range(best, min(best + cfg.lookahead + 1, len(stack))):
+        reg = register_one(stack[i], pts, desc, h_ground_prev, cfg)
+        if reg is None:
+            continue
+        sc = reg.inliers / max(len(stack[i].points), 1)
+        if sc > score:
+            found, score = reg, sc
+    return found
+
+
+def refine_ecc(reg: Registration, ref: Reference, frame: np.ndarray, cfg: RegisterConfig) -> Registration:
+    """Intensity refinement of ``reg`` (unchanged when ECC fails or does not converge)."""
+    import cv2
+
+    x0, y0, x1, y1 = ref.roi
+    tpl = ref.template
+    if tpl.size == 0:
+        return reg
+    scale = min(cfg.ecc_side / max(tpl.shape), 3.0)
+    if abs(scale - 1.0) < 0.05:
+        scale = 1.0
+    # only the part of the frame where the template lands (plus a margin) is resampled
+    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
+    land = _transfer(reg.h_frame_ref, corners)
+    fh, fw = frame.shape[:2]
+    bx0, by0 = np.maximum(np.floor(land.min(axis=0) - 16), 0).astype(int)
+    bx1, by1 = np.minimum(np.ceil(land.max(axis=0) + 16), [fw, fh]).astype(int)
+    if bx1 - bx0 < 8 or by1 - by0 < 8:
+        return reg
+    crop = frame[by0:by1, bx0:bx1]
+    if scale != 1.0:
+        interp = cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR
+        tpl = cv2.resize(tpl, None, fx=scale, fy=scale, interpolation=interp)
+        img = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=interp).astype(np.float32)
+    else:
+        img = crop.astype(np.float32)
+    # template pixel -> full reference pixel; full frame pixel -> scaled crop pixel
+    c = np.array([[1 / scale, 0, 0.5 / scale - 0.5 + x0], [0, 1 / scale, 0.5 / scale - 0.5 + y0], [0, 0, 1]])
+    f = np.array([[scale, 0, 0.5 * scale - 0.5 - scale * bx0], [0, scale, 0.5 * scale - 0.5 - scale * by0],
+                  [0, 0, 1]])
+    w0 = f @ reg.h_frame_ref @ c
+    w0 = (w0 / w0[2, 2]).astype(np.float32)
+    crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, cfg.ecc_iterations, 1e-4)
+    try:
+        cc, w = cv2.findTransformECC(tpl, img, w0, cv2.MOTION_HOMOGRAPHY, crit, None, 1)
+    except cv2.error:  # no convergence: keep the feature homography
+        return reg
+    if not np.isfinite(cc) or cc < cfg.ecc_min_correlation:
+        return reg
+    h = orient(np.linalg.inv(f) @ w.astype(np.float64) @ np.linalg.inv(c), ref.points)
+    moved = np.abs(_transfer(h, ref.landmarks_px) - _transfer(reg.h_frame_ref, ref.landmarks_px)).max()
+    if moved > 4.0 * cfg.guide_px:  # ECC ran off to a different alignment
+        return reg
+    hg = orient(h @ ref.ground_h, ref.region_w[:, :2])
+    return Registration(reg.ref_index, h, hg, reg.inliers, reg.matches, reg.rms_px)
+
+
+def landmarks_in_frame(reg: Registration, ref: Reference) -> np.ndarray:
+    return _transfer(reg.h_frame_ref, ref.landmarks_px)

@@ -1,0 +1,54 @@
+"""A synthetic approach for exercising the vision source without the flight model: the
+ideal glidepath with smooth, bounded pose perturbations (sums of sines), sampled at the
+control rate.  Used by the benchmark, the figures and the tests until (and beside) the
+JSBSim autoland."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ..seam import AircraftState
+
+STATES = ("x", "y", "h", "theta", "phi", "psi")
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    y_m: float = 2.0
+    h_m: float = 1.5
+    phi_deg: float = 2.0
+    theta_deg: float = 1.0
+    psi_deg: float = 1.5
+    theta0_deg: float = 1.0  # trim pitch on the approach
+
+
+def glidepath_states(runway, x0: float = 850.0, x1: float = -30.0, speed: float = 50.0, rate_hz: float = 30.0,
+                     pert: Perturbation = Perturbation()):
+    """AircraftState samples from ``x0`` to ``x1`` along the ideal path, perturbed."""
+    tan_g = math.tan(math.radians(runway.glidepath_deg))
+    n = int((x0 - x1) / speed * rate_hz) + 1
+    for i in range(n):
+        t = i / rate_hz
+        x = x0 - speed * t
+        h = max(runway.tch_m + x * tan_g, 1.0) + pert.h_m * math.sin(t / 7)
+        yield AircraftState(t=t, x=x, y=pert.y_m * math.sin(t / 5), h=h, u=speed, v=0.0, w=speed * tan_g,
+                            phi=pert.phi_deg * math.sin(t / 3), theta=pert.theta0_deg + pert.theta_deg * math.sin(t / 4),
+                            psi=pert.psi_deg * math.sin(t / 6), q=pert.theta_deg / 4 * math.cos(t / 4))
+
+
+def fly(source, runway, seed: int = 0, **kw) -> pd.DataFrame:
+    """Run ``source`` over the synthetic approach: a table with ``true_*`` and ``est_*`` columns."""
+    source.reset(runway, seed)
+    rows = []
+    for s in glidepath_states(runway, **kw):
+        e = source.observe(s)
+        row = {"time": s.t, "valid": e.valid, "confidence": e.confidence, "mode": e.extra.get("mode", "")}
+        for k in STATES + ("u", "q"):
+            row["true_" + k] = getattr(s, k)
+            row["est_" + k] = getattr(e, k)
+        rows.append(row)
+    return pd.DataFrame(rows)
