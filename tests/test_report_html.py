@@ -186,3 +186,16 @@ def test_every_plot_of_an_approach_in_a_small_page(tmp_path):
     write_html(F.make_flight(attitude=True, truth=True), path)
     assert len(parse(path).images) == 4  # specifications, profiles, attitude/rates, estimate vs truth
     assert path.stat().st_size < 300_000
+
+
+def test_truth_plots_only_for_estimates_that_differ(tmp_path):
+    a = F.make_approach(truth=True)
+    a.trace.data["est_x"] = a.trace.data["true_x"]  # as a run with noise on y and h only
+    differing, same = H.split_truth_pairs(a.trace)
+    assert differing == ["y", "h"] and same == ["x"]
+    flight = F.make_flight()
+    flight.approaches[0] = a
+    path = tmp_path / "r.html"
+    write_html(flight, path)
+    raw = path.read_text(encoding="utf-8")
+    assert "The estimate equals the truth for x." in raw and len(parse(path).images) == 3

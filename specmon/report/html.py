@@ -220,10 +220,13 @@ def approach_figures(a: ApproachResult) -> list[tuple[str, str]]:
         fig = attitude_figure(a)
         if fig is not None:
             out.append(("Attitude and angular rates over the distance to the threshold.", _png(fig)))
-        fig = truth_figure(a)
+        differing, same = split_truth_pairs(a.trace)
+        fig = truth_figure(a, differing) if differing else None
         if fig is not None:
-            out.append(("Estimate against truth over the distance to the threshold, and the estimation error.",
-                        _png(fig)))
+            caption = "Estimate against truth over the distance to the threshold, and the estimation error."
+            if same:
+                caption += f" The estimate equals the truth for {', '.join(same)}."
+            out.append((caption, _png(fig)))
     return out
 
 
@@ -530,9 +533,19 @@ def truth_pairs(trace) -> list[str]:
             if c.startswith(S.TRUE_PREFIX) and S.EST_PREFIX + c[len(S.TRUE_PREFIX):] in cols]
 
 
-def truth_figure(a: ApproachResult):
+def split_truth_pairs(trace) -> tuple[list[str], list[str]]:
+    """(signals whose estimate differs from the truth, signals where it is the truth): only
+    the first are worth a plot (a run with noise on y alone has a dozen identical pairs)."""
+    differing, same = [], []
+    for name in truth_pairs(trace):
+        truth, est = trace[S.TRUE_PREFIX + name], trace[S.EST_PREFIX + name]
+        (same if np.array_equal(truth, est, equal_nan=True) else differing).append(name)
+    return differing, same
+
+
+def truth_figure(a: ApproachResult, names: list[str] | None = None):
     tr = a.trace
-    pairs = truth_pairs(tr)
+    pairs = truth_pairs(tr) if names is None else names
     if not pairs or not tr.has(S.X):
         return None
     x = tr[S.X]
