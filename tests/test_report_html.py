@@ -199,3 +199,24 @@ def test_truth_plots_only_for_estimates_that_differ(tmp_path):
     write_html(flight, path)
     raw = path.read_text(encoding="utf-8")
     assert "The estimate equals the truth for x." in raw and len(parse(path).images) == 3
+
+
+def test_a_plot_that_cannot_be_drawn_is_reported_in_the_page(tmp_path, monkeypatch):
+    def broken(a):
+        raise ValueError("x has no finite values")
+
+    monkeypatch.setattr(H, "profile_figure", broken)
+    path = tmp_path / "r.html"
+    write_html(F.make_flight(), path)
+    page = parse(path)
+    assert len(page.images) == 1  # the specifications still drawn
+    assert "not drawn (ValueError: x has no finite values)" in " ".join(page.text)
+
+
+def test_dollar_signs_in_names_do_not_start_mathtext():
+    a = F.make_approach(bump_h=40)
+    a.verdicts[1].name = "cost $5 and $x$ $"
+    with _matplotlib():
+        fig = H.spec_figure(a)
+        fig.canvas.draw()
+    assert fig.axes[0].get_title(loc="left").startswith("Φ1 cost \\$5 and \\$x\\$ \\$")

@@ -193,40 +193,45 @@ def approach_html(r: FlightResult, a: ApproachResult, plots: bool = True) -> str
     parts.append(verdict_table(a))
     if plots:
         for caption, png in approach_figures(a):
+            if png is None:
+                parts.append(f"<p class=\"error\">{esc(caption)}</p>")
+                continue
             parts.append(f"<figure><img alt=\"{esc(caption)}\" src=\"data:image/png;base64,{png}\">"
                          f"<figcaption>{esc(caption)}</figcaption></figure>")
     return "\n".join(parts)
 
 
 # -------------------------------------------------------------------------------- plots
-def approach_figures(a: ApproachResult) -> list[tuple[str, str]]:
-    """(caption, base64 PNG) of each plot of an approach."""
+def approach_figures(a: ApproachResult) -> list[tuple[str, str | None]]:
+    """(caption, base64 PNG) of each plot of an approach.  A plot that cannot be drawn
+    (data no writer foresaw) comes back as (the reason, None): the page says so where the
+    plot would be, and the rest of the report is still written."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
-    out = []
+    alpha = a.parameters.get("alpha")
+    path = f"the {alpha:g}° glidepath" if C.finite(alpha) else "the glidepath"
+    differing, same = split_truth_pairs(a.trace)
+    truth_caption = "Estimate against truth over the distance to the threshold, and the estimation error."
+    if same:
+        truth_caption += f" The estimate equals the truth for {', '.join(same)}."
+    plots = [
+        ("Each specification's signal against its envelope (shaded) over the distance to the threshold; "
+         "violating samples in red, hatched: gaps in the data.", lambda: spec_figure(a)),
+        (f"Vertical profile against {path} and the Φ5 cone; horizontal profile against the centreline and the "
+         "Φ4 cone. Bold: the judged window; hatched: gaps in the data.", lambda: profile_figure(a)),
+        ("Attitude and angular rates over the distance to the threshold.", lambda: attitude_figure(a)),
+        (truth_caption, lambda: truth_figure(a, differing) if differing else None),
+    ]
+    out: list[tuple[str, str | None]] = []
     with matplotlib.rc_context(_RC):
-        fig = spec_figure(a)
-        if fig is not None:
-            out.append(("Each specification's signal against its envelope (shaded) over the distance to the "
-                        "threshold; violating samples in red.", _png(fig)))
-        fig = profile_figure(a)
-        if fig is not None:
-            alpha = a.parameters.get("alpha")
-            path = f"the {alpha:g}° glidepath" if C.finite(alpha) else "the glidepath"
-            out.append((f"Vertical profile against {path} and the Φ5 cone; horizontal profile against "
-                        "the centreline and the Φ4 cone. Bold: the judged window; hatched: gaps in the data.",
-                        _png(fig)))
-        fig = attitude_figure(a)
-        if fig is not None:
-            out.append(("Attitude and angular rates over the distance to the threshold.", _png(fig)))
-        differing, same = split_truth_pairs(a.trace)
-        fig = truth_figure(a, differing) if differing else None
-        if fig is not None:
-            caption = "Estimate against truth over the distance to the threshold, and the estimation error."
-            if same:
-                caption += f" The estimate equals the truth for {', '.join(same)}."
-            out.append((caption, _png(fig)))
+        for caption, draw in plots:
+            try:
+                fig = draw()
+                if fig is not None:
+                    out.append((caption, _png(fig)))
+            except (ValueError, TypeError, IndexError, KeyError) as exc:
+                out.append((f"{caption.split(';')[0].split('.')[0]}: not drawn ({type(exc).__name__}: {exc})", None))
     return out
 
 
@@ -391,6 +396,9 @@ def _spec_panel(ax, v: Verdict, tr, x: np.ndarray) -> None:
         _panel_note(ax, f"{v.status}: {v.reason or 'no envelope'}")
         return
     s = tr[v.signal]
+    if any(np.ndim(e) and len(e) != len(s) for e in v.envelope):
+        _panel_note(ax, f"{v.status}: the envelope has {len(v.envelope[0])} samples, the trace {len(s)}")
+        return
     lo, hi = (np.broadcast_to(np.asarray(e, dtype=float), s.shape) for e in v.envelope)
     lo_c, hi_c = _clip_envelope(lo, hi, s)
     ax.fill_between(x, lo_c, hi_c, color="#2da44e", alpha=0.14, lw=0, label="envelope")
@@ -398,7 +406,7 @@ def _spec_panel(ax, v: Verdict, tr, x: np.ndarray) -> None:
         if np.isfinite(b).any():
             ax.plot(x, np.where(np.isfinite(b), b, np.nan), color="#2da44e", lw=0.9)
     ax.plot(*_broken(tr, x, s), color="#0550ae", label=v.signal)
-    _mark_violations(ax, x, s, v.margin, v)
+    _mark_violations(ax, x, s, v.margin if v.margin is not None and len(v.margin) == len(s) else None, v)
     finite = np.concatenate([s[np.isfinite(s)], lo[np.isfinite(lo)], hi[np.isfinite(hi)]])
     if len(finite):
         lo_v, hi_v = float(finite.min()), float(finite.max())
