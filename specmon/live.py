@@ -32,7 +32,8 @@ import pandas as pd
 from . import approach, frame
 from . import signals as S
 from .monitor import SATISFIED, UNKNOWN, VIOLATED, Verdict
-from .runways import Runway, haversine_m
+from .quality import MAX_CLIMB_MPS, MAX_SPEED_MPS
+from .runways import EARTH_RADIUS_M, Runway, haversine_m
 from .spec import Spec
 from .trace import Trace
 from .units import FT
@@ -178,9 +179,11 @@ class AircraftTrack:
     decided_t: float | None = None
     ground_count: int = 0
     rearm_t: float = -math.inf
+    held: dict | None = None  # the latest sample, until the next says whether it is a spike
+    before_held: dict | None = None
     _gap_cache: tuple | None = None
     counters: dict = field(default_factory=lambda: {"samples": 0, "fed": 0, "duplicate": 0, "backwards": 0,
-                                                    "stale_position": 0, "gaps": 0})
+                                                    "stale_position": 0, "spike": 0, "gaps": 0})
 
     @property
     def runway(self) -> Runway | None:
@@ -285,7 +288,26 @@ class LiveSession:
             return events
         if latlon[0] is None or latlon[1] is None or _isnan(latlon[0]):
             return events
+        # as the offline spike filter: a fix impossible from both neighbours is dropped, so a
+        # sample is judged one sample late, once its successor is known
+        held, tr.held = tr.held, sample
+        if held is not None:
+            if tr.before_held is not None and _impossible(tr.before_held, held) and _impossible(held, sample):
+                tr.counters["spike"] += 1
+            else:
+                events.extend(self._process(tr, held))
+        tr.before_held = held
+        return events
 
+    def _release(self, tr: AircraftTrack) -> list[Event]:
+        """The held sample goes on (the last of a track is never a spike, as offline)."""
+        held, tr.held = tr.held, None
+        tr.before_held = held if held is not None else tr.before_held
+        return self._process(tr, held) if held is not None else []
+
+    def _process(self, tr: AircraftTrack, sample: dict) -> list[Event]:
+        events: list[Event] = []
+        t = float(sample[S.TIME])
         if tr.phase == "tracking":
             if t >= tr.rearm_t:
                 est = self._establish(tr, sample)
@@ -537,6 +559,8 @@ class LiveSession:
         for key in list(self.tracks):
             tr = self.tracks[key]
             silence = now - tr.last_t
+            if tr.held is not None and silence > min(tr.max_gap(self.config), self.config.vanish_after_s):
+                events.extend(self._release(tr))  # a long silence follows it: judge it now
             if tr.phase in ("established", "decided"):
                 if silence > self.config.vanish_after_s:
                     events.append(self._complete(tr, "vanished", open_end=tr.phase == "established"))
@@ -572,6 +596,7 @@ class LiveSession:
         events: list[Event] = []
         for key in list(self.tracks):
             tr = self.tracks[key]
+            events.extend(self._release(tr))
             if tr.phase != "tracking":
                 events.append(self._complete(tr, "closed", open_end=tr.phase == "established"))
         return events
@@ -602,6 +627,24 @@ class LiveSession:
     # --- reading ------------------------------------------------------------------------------
     def in_progress(self) -> list[AircraftTrack]:
         return [tr for tr in self.tracks.values() if tr.phase != "tracking"]
+
+
+def _impossible(a: dict, b: dict) -> bool:
+    """From ``a`` to ``b``: faster than any aircraft (specmon.quality's spike test)."""
+    dt = float(b[S.TIME]) - float(a[S.TIME])
+    dist = _haversine(float(a[S.LAT]), float(a[S.LON]), float(b[S.LAT]), float(b[S.LON]))
+    climb = abs(_num(b.get(S.ALT)) - _num(a.get(S.ALT)))
+    if dt <= 0:
+        return False
+    return dist / dt > MAX_SPEED_MPS or climb / dt > MAX_CLIMB_MPS  # NaN compares False, as offline
+
+
+def _haversine(lat1: float, lon1: float, lat2: float, lon2: float) -> float:
+    """:func:`specmon.runways.haversine_m` on floats (numpy costs 10 µs a call on scalars)."""
+    p1, p2 = math.radians(lat1), math.radians(lat2)
+    dp, dl = p2 - p1, math.radians(lon2 - lon1)
+    h = math.sin(dp / 2) ** 2 + math.cos(p1) * math.cos(p2) * math.sin(dl / 2) ** 2
+    return 2 * EARTH_RADIUS_M * math.asin(math.sqrt(h))
 
 
 def _num(v) -> float:

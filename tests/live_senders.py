@@ -102,7 +102,8 @@ def tlog_packets(path: str, t_from: float, t_to: float) -> list[tuple[float, byt
 class MavlinkSender(threading.Thread):
     """Sends a schedule through a pymavlink ``udpout`` connection to 127.0.0.1:port.
 
-    Schedule items: ``bytes`` (a packet), ``("sleep", s)``, ``("raw", bytes)`` (garbage on the
+    Schedule items: ``bytes`` (a packet), ``("sleep", s)``, ``("pace", s)`` (seconds between
+    the packets from now on), ``("raw", bytes)`` (garbage on the
     link) and ``("restart",)`` (close the connection and open a new one: a new source port
     and, as a restarted router does, sequence numbers from 0 again when the packets say so).
     """
@@ -142,6 +143,8 @@ class MavlinkSender(threading.Thread):
                     time.sleep(self.pace_s)
                 elif item[0] == "sleep":
                     time.sleep(item[1])
+                elif item[0] == "pace":
+                    self.pace_s = item[1]
                 elif item[0] == "raw":
                     conn.write(item[1])
                 elif item[0] == "restart":

@@ -186,13 +186,16 @@ def test_packets_reordered(tmp_path):
 def test_burst_after_a_stall(tmp_path):
     pkts = synthetic_approach(KARB)
     k = len(pkts) // 2
-    # a 1.5 s stall, then what the radio buffered arrives at once
-    schedule = pkts[:k] + [("sleep", 1.5)] + pkts[k:]
+    # a 1.5 s stall, then what the radio buffered (1.5 s at 8×: 60 positions) arrives at once
+    schedule = pkts[:k] + [("sleep", 1.5), ("pace", 0.0)] + pkts[k:k + 70] + [("pace", PACE)] + pkts[k + 70:]
     events, link, record, _ = drive(schedule, tmp_path)
     stale = [e for e in events if isinstance(e, Stale)]
     assert stale and any(e.gap_marked for e in stale)
     online = assert_same_as_offline(events, record)
     assert online[0].status == "unknown"  # never satisfied over the stall
+    # the burst's positions arrive faster than any aircraft flies: spikes, dropped on both sides
+    spikes = completed(events).counters["spike"]
+    assert spikes > 10
 
 
 def test_link_silent_for_seconds_goes_unknown_not_satisfied(tmp_path):
