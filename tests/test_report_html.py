@@ -1,7 +1,6 @@
 """HTML report: one self-contained page, the paper's plots, escaped text."""
 
 import base64
-import re
 import sys
 from html.parser import HTMLParser
 from pathlib import Path

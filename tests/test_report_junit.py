@@ -1,7 +1,6 @@
 """JUnit XML: one testsuite per flight, one testcase per approach × specification."""
 
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import report_fixtures as F
 
