@@ -360,8 +360,8 @@ def _intervals(margin: np.ndarray, t: np.ndarray, x: np.ndarray | None) -> list[
     edges = np.concatenate([[0], change, [len(bad)]])
     first_bad = 0 if bad[0] else 1  # runs alternate: bad, good, bad, ... from the first one
     starts, stops = edges[first_bad:-1:2], edges[first_bad + 1::2] - 1
-    out = []
-    for a, b in zip(starts, stops):
-        out.append(Interval(float(t[a]), float(t[b]), float(x[a]) if x is not None else np.nan,
-                            float(x[b]) if x is not None else np.nan, float(margin[a:b + 1].min())))
+    worst = np.minimum.reduceat(margin, edges[:-1])[first_bad::2]  # each run's minimum, in one call
+    ts, te = t[starts].tolist(), t[stops].tolist()
+    xs, xe = (x[starts].tolist(), x[stops].tolist()) if x is not None else ([np.nan] * len(starts),) * 2
+    out = [Interval(*v) for v in zip(ts, te, xs, xe, worst.tolist())]
     return out
