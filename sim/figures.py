@@ -11,7 +11,7 @@ import numpy as np
 from specmon import signals as S
 from specmon.trace import Trace
 
-from .glideslope import Glidepath
+from .glideslope import Glidepath, waypoints
 
 
 def _pyplot():
@@ -51,6 +51,9 @@ def landing_path_figures(trace: Trace | list[Trace], out_dir: str | Path, stem: 
 
     fig, ax = plt.subplots(figsize=(8, 4.2))
     ax.plot(xs, path.height(xs), "k--", lw=1, label=f"glidepath {path.gamma_deg:g}°, TCH {path.tch_m:.1f} m")
+    if trace.runway is not None and xs[0] > 0:
+        wp = waypoints(trace.runway, path, float(xs[0]), spacing_m=100.0)
+        ax.plot(wp.x, wp.h, "k.", ms=3, label="glideslope waypoints (every 100 m)")
     ax.fill_between(xs, (xs + v["d"] - v["t"]) * tan(v["alpha"] - v["alpha_h"]),
                     (xs + v["d"] + v["t"]) * tan(v["alpha"] + v["alpha_h"]), color="tab:green", alpha=0.12,
                     label="Φ5 envelope")
@@ -63,7 +66,7 @@ def landing_path_figures(trace: Trace | list[Trace], out_dir: str | Path, stem: 
     ax.set_ylabel("h, height above the threshold (m)")
     ax.invert_xaxis()
     ax.set_title(f"Landing path, vertical plane ({label})")
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc="lower left")
     ax.grid(alpha=0.3)
     fig.tight_layout()
     files.append(out / f"{stem}-vertical.png")
