@@ -4,6 +4,7 @@ writer, and on ULogs with missing topics, truncation and damage."""
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 from pathlib import Path
 
@@ -93,9 +94,15 @@ def test_round_trip_through_pyulogs_writer(trace, tmp_path):
         np.testing.assert_array_equal(again.data[col], trace.data[col], err_msg=col)
 
 
+@functools.lru_cache(maxsize=1)
+def _flight_topics():
+    return make_ulog.flight_topics()  # reads the real tlog: once per test session
+
+
 def _topics_subset(names):
-    topics = make_ulog.flight_topics() if TLOG.is_file() else pytest.skip(f"real data absent: {TLOG}")
-    return {k: v for k, v in topics.items() if k in names}
+    if not TLOG.is_file():
+        pytest.skip(f"real MAVLink data absent: {TLOG} (the ../shared folder beside the repo)")
+    return {k: v for k, v in _flight_topics().items() if k in names}
 
 
 def test_missing_topics_give_a_partial_trace_and_say_so(tmp_path):
