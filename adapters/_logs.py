@@ -20,8 +20,8 @@ import pandas as pd
 from specmon import signals as S
 from specmon.trace import Finding, Trace
 
-VELOCITY_NOTE_BODY = ("u, v, w are body-frame velocities (paper §II.B): the NED ground velocity "
-                      "{source} rotated by the logged attitude (φ, θ, ψ)")
+VELOCITY_NOTE_BODY = ("u, v, w are body-frame velocities (paper §II.B; x forward, y right, z down): the "
+                      "NED ground velocity {source} rotated by the logged attitude (φ, θ, ψ)")
 VELOCITY_NOTE_GROUND = ("no attitude in the log: u, v, w will be the runway-frame ground velocity "
                         "from ground speed, track and vertical rate")
 
