@@ -1,0 +1,180 @@
+"""Online monitor cost per sample: specmon against rtamt's and stlrom's online monitors.
+
+    .venv/bin/python bench/bench_online.py
+    .venv/bin/python bench/bench_online.py --lengths 1000,100000 --repeat 5
+
+* specmon: ``OnlineMonitor.update(sample)`` — per sample the margins of the five
+  specifications, the robustness interval [lower, upper] of Φ and of each Φi, the verdicts
+  and their changes — over traces of 10³ and 10⁵ samples (the cost must not grow), on
+  complete data and with unknown values (NaN in 5 % of the samples and a gap every 500);
+* rtamt: its discrete-time online monitor on the past-time formula equivalent to what the
+  online until computes, once((h ≤ h_f) ∧ prev historically(Φ1 ∧ … ∧ Φ5)) — the running
+  lower bound of Φ; rtamt cannot monitor the unbounded until itself; its output is checked
+  equal to specmon's lower bound at every sample;
+* stlrom: ``get_online_rob`` after each ``add_sample``; it re-evaluates its whole buffer, so
+  its cost per sample grows with the trace (shown at a few lengths), and its interval for the
+  until collapses to a point before the end of the approach, where specmon's stays open.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_offline import FRAME, PAPER, VALUES, conj_text, stlrom_text, synthetic  # noqa: E402
+
+from specmon import signals as S  # noqa: E402
+from specmon.online import OnlineMonitor  # noqa: E402
+
+
+def samples(n: int, unknown: bool = False, seed: int = 0) -> list[dict]:
+    cols = synthetic(n, seed)
+    rows = np.column_stack([np.arange(n, dtype=float)] + [cols[k] for k in FRAME]).tolist()
+    names = (S.TIME,) + FRAME
+    out = [dict(zip(names, r)) for r in rows]
+    if unknown:
+        rng = np.random.default_rng(seed + 1)
+        for i in np.flatnonzero(rng.random(n) < 0.05):
+            out[i][FRAME[int(rng.integers(0, len(FRAME)))]] = math.nan
+    return out
+
+
+def time_specmon(rows: list[dict], gaps_every: int = 0) -> tuple[float, object]:
+    mon = OnlineMonitor(PAPER, VALUES)
+    update = mon.update
+    if gaps_every:
+        t0 = time.perf_counter()
+        for i, r in enumerate(rows):
+            update(r)
+            if i % gaps_every == gaps_every - 1:
+                mon.mark_gap()
+        dt = time.perf_counter() - t0
+    else:
+        t0 = time.perf_counter()
+        for r in rows:
+            update(r)
+        dt = time.perf_counter() - t0
+    return dt / len(rows) * 1e6, mon
+
+
+def rtamt_online():
+    import rtamt
+
+    spec = rtamt.StlDiscreteTimeSpecification()
+    for name in FRAME:
+        spec.declare_var(name, "float")
+    f = PAPER.formula
+    conj = conj_text(lambda e: e.bind(VALUES).rtamt())
+    spec.spec = f"once(({f.signal} <= {f.upper.bind(VALUES).rtamt()}) and (prev (historically ({conj}))))"
+    spec.parse()
+    return spec
+
+
+def time_rtamt(rows: list[dict]) -> tuple[float, list[float]]:
+    spec = rtamt_online()
+    feeds = [(i, [(k, r[k]) for k in FRAME]) for i, r in enumerate(rows)]
+    out = []
+    t0 = time.perf_counter()
+    for i, vals in feeds:
+        out.append(spec.update(i, vals))
+    return (time.perf_counter() - t0) / len(rows) * 1e6, out
+
+
+def time_stlrom(rows: list[dict]) -> tuple[float, list]:
+    import stlrom
+
+    drv = stlrom.STLDriver()
+    drv.set_interpol("PREVIOUS")
+    drv.parse_string(stlrom_text(10.0 * len(rows)))
+    data = [[r[S.TIME]] + [r[k] for k in FRAME] for r in rows]
+    drv.add_sample(data[0])  # get_online_rob with a single sample crashes stlrom 0.3.0 (segfault)
+    out = [[math.nan] * 3]
+    t0 = time.perf_counter()
+    for d in data[1:]:
+        drv.add_sample(d)
+        out.append(drv.get_online_rob("phi", 0.0))
+    return (time.perf_counter() - t0) / (len(rows) - 1) * 1e6, out
+
+
+def best(fn, repeat):
+    runs = [fn() for _ in range(repeat)]
+    times = [r[0] for r in runs]
+    return min(times), runs[0][1], times
+
+
+def spread(ts):
+    return (max(ts) / min(ts) - 1) * 100 if len(ts) > 1 else float("nan")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--lengths", default="1000,100000")
+    ap.add_argument("--rtamt-length", type=int, default=10000)
+    ap.add_argument("--stlrom-lengths", default="250,1000,2000")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    lengths = [int(float(s)) for s in args.lengths.split(",")]
+
+    print(f"Online monitoring, µs per sample (best of {args.repeat}; spread = slowest/fastest - 1)")
+    print(f"{'monitor':58} {'samples':>8} {'µs/sample':>10} {'spread':>7}")
+    sm = {}
+    for n in lengths:
+        rows = samples(n)
+        us, mon, ts = best(lambda: time_specmon(rows), args.repeat)
+        sm[n] = us
+        print(f"{'specmon, 5 specs + Φ, margins & intervals, complete data':58} {n:>8} {us:>10.2f} {spread(ts):>6.0f}%")
+    for n in lengths:
+        rows = samples(n, unknown=True)
+        us, mon, ts = best(lambda: time_specmon(rows, gaps_every=500), args.repeat)
+        print(f"{'specmon, same, 5 % unknown values and a gap every 500':58} {n:>8} {us:>10.2f} {spread(ts):>6.0f}%")
+
+    n_rt = args.rtamt_length
+    rows = samples(n_rt)
+    us_rt, rt_out, ts = best(lambda: time_rtamt(rows), 1)
+    mon = OnlineMonitor(PAPER, VALUES)
+    lowers = [mon.update(r).interval("phi")[0] for r in rows]
+    same = all(a == b for a, b in zip(rt_out, lowers))
+    print(f"{'rtamt online, once((h ≤ h_f) ∧ prev historically(Φ1..Φ5))':58} {n_rt:>8} {us_rt:>10.2f} {'':>7}  "
+          f"output {'==' if same else '!='} specmon's lower bound of Φ at every sample")
+
+    st_runs = {}
+    for n in [int(s) for s in args.stlrom_lengths.split(",")]:
+        rows = samples(n)
+        us_st, st_out, ts = best(lambda: time_stlrom(rows), 1)
+        st_runs[n] = (rows, st_out)
+        print(f"{'stlrom get_online_rob after each sample (whole buffer)':58} {n:>8} {us_st:>10.2f}")
+
+    n_small, n_big = min(sm), max(sm)
+    print(f"\nspecmon: {sm[n_small]:.2f} µs/sample at {n_small} samples, {sm[n_big]:.2f} at {n_big} "
+          f"(ratio {sm[n_big] / sm[n_small]:.2f}); target < 3 µs: {'met' if max(sm.values()) < 3 else 'NOT met'}; "
+          f"{us_rt / sm[n_big]:.0f}× faster than rtamt online")
+
+    # the interval before the end of the approach: specmon's stays open, stlrom's is a point
+    n = max(st_runs)
+    rows, st_out = st_runs[n]
+    mon = OnlineMonitor(PAPER, VALUES)
+    mid = n // 2
+    for i, r in enumerate(rows):
+        status = mon.update(r)
+        if i == mid:
+            lo, hi = status.interval("phi")
+            break
+    rob, st_lo, st_hi = st_out[mid]
+    print(f"Φ's robustness interval after sample {mid} of {n} (h = {rows[mid][S.H]:.0f} m, the future unknown): "
+          f"specmon [{lo:.3f}, {hi:.3f}] ({status.status('phi')}); stlrom [{st_lo:.3f}, {st_hi:.3f}] "
+          f"(robustness {rob:.3f}: {'a point' if st_lo == st_hi else 'an interval'})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
