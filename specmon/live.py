@@ -42,7 +42,9 @@ GEODETIC = (S.TIME, S.LAT, S.LON, S.ALT, S.GROUNDSPEED, S.TRACK, S.VERTICAL_RATE
 STALE_SPEED_MPS = 5.0  # as specmon.quality.clean: a repeated position while moving is stale
 MIN_MAX_GAP_S = 5.0  # as specmon.quality.default_max_gap
 GO_AROUND_CLIMB_M = 150.0  # as specmon.approach's outcome: climbing this far above the lowest point
-SEGMENT_WAIT_S = 120.0  # after the last aligned sample: time to see whether it climbs away
+SEGMENT_WAIT_S = 120.0
+PARALLEL_GATE_S = 60.0  # after establishment: how long another runway's gate is looked for
+RELEAD_EVERY = 8  # samples between re-choosing the closest runway (a median over the approach)  # after the last aligned sample: time to see whether it climbs away
 
 
 @dataclass
@@ -179,6 +181,8 @@ class AircraftTrack:
     decided_t: float | None = None
     ground_count: int = 0
     rearm_t: float = -math.inf
+    established_t: float = -math.inf
+    relead_count: int = 0
     held: dict | None = None  # the latest sample, until the next says whether it is a spike
     before_held: dict | None = None
     _gap_cache: tuple | None = None
@@ -334,7 +338,7 @@ class LiveSession:
             return False, math.nan, math.nan, math.nan
         x, y, h = self._frame(sample, rw)
         trk = _num(sample.get(S.TRACK))
-        rel = 0.0 if math.isnan(trk) else float(frame.relative_heading(trk, rw))
+        rel = 0.0 if math.isnan(trk) else _relative(trk, rw)
         cone = (max(x, 0.0) + approach.ALIGN_CONE_BASE_M) * math.tan(math.radians(approach.ALIGN_CONE_DEG))
         ok = (0.0 < x < approach.MAX_APPROACH_X_M and abs(y) < cone and abs(rel) < approach.ALIGN_HEADING_DEG
               and not h > approach.MAX_APPROACH_H_M)
@@ -348,7 +352,7 @@ class LiveSession:
             # cheap test first: 200 aircraft at 3 messages/s, most far from the airport
             if float(haversine_m(lat, lon, *self._centre)) > approach.MAX_APPROACH_X_M + 5000:
                 return None
-        found = self._gated(sample, exclude=())
+        found = self._gated(sample, exclude=set())
         if not found:
             return None
         found.sort(key=lambda f: f[0])
@@ -357,6 +361,7 @@ class LiveSession:
                          for _, rw, _, _ in found]
         tr.lead = tr.candidates[0]
         tr.phase = "established"
+        tr.established_t = float(sample[S.TIME])
         tr.last_fed_t = None
         tr.gap_marked = False
         self.counters["established"] += 1
@@ -388,9 +393,9 @@ class LiveSession:
         trk = _num(sample.get(S.TRACK))
         found = []
         for rw in self._runways:
-            if rw in exclude:
+            if rw.name in exclude:
                 continue
-            if not math.isnan(trk) and abs(float(frame.relative_heading(trk, rw))) >= approach.ALIGN_HEADING_DEG:
+            if not math.isnan(trk) and abs(_relative(trk, rw)) >= approach.ALIGN_HEADING_DEG:
                 continue
             ok, x, y, h = self._aligned(sample, rw)
             if not ok:
@@ -423,9 +428,9 @@ class LiveSession:
         tr.gap_marked = False
         tr.last_fed_t = t
         tr.counters["fed"] += 1
-        if len(tr.candidates) < len(self._runways):
-            # a parallel runway's gate may come a sample or two later (its threshold is higher)
-            for _, rw, _, _ in self._gated(sample, exclude=[c.runway for c in tr.candidates]):
+        if len(tr.candidates) < len(self._runways) and t - tr.established_t < PARALLEL_GATE_S:
+            # a parallel runway's gate may come a few samples later (its threshold is higher)
+            for _, rw, _, _ in self._gated(sample, exclude={c.runway.name for c in tr.candidates}):
                 tr.candidates.append(Candidate(rw, self.monitor_factory(
                     self.config.spec, dict(self.config.values), dict(self.config.unavailable))))
         trk = _num(sample.get(S.TRACK))
@@ -473,7 +478,7 @@ class LiveSession:
     def _aligned_frame(self, fs: dict, trk: float, rw: Runway) -> bool:
         """:func:`specmon.approach.aligned_mask` for one framed sample (on the runway too)."""
         x, y, h = fs[S.X], fs[S.Y], fs[S.H]
-        rel = 0.0 if math.isnan(trk) else float(frame.relative_heading(trk, rw))
+        rel = 0.0 if math.isnan(trk) else _relative(trk, rw)
         length = rw.length_m if rw.length_m > 0 else 3000.0
         cone = (max(x, 0.0) + approach.ALIGN_CONE_BASE_M) * math.tan(math.radians(approach.ALIGN_CONE_DEG))
         width = max(rw.width_m if rw.width_m > 0 else 45.0, 45.0)
@@ -505,8 +510,11 @@ class LiveSession:
         if -500.0 < x < 5000.0:  # as the offline detector: the fit over the last 5 km
             c.near_abs_y.append(abs(y))
 
-    def _relead(self, tr: AircraftTrack, t: float) -> list[Event]:
+    def _relead(self, tr: AircraftTrack, t: float, force: bool = False) -> list[Event]:
         if len(tr.candidates) < 2:
+            return []
+        tr.relead_count += 1
+        if not force and tr.relead_count % RELEAD_EVERY:
             return []
         best = min(tr.candidates, key=Candidate.score)
         if best is tr.lead or best.score() >= tr.lead.score():
@@ -602,6 +610,7 @@ class LiveSession:
         return events
 
     def _complete(self, tr: AircraftTrack, reason: str, open_end: bool) -> Completed:
+        self._relead(tr, tr.last_t, force=True)  # the runway the whole approach fits best
         verdicts: list[Verdict] = []
         for c in tr.candidates:
             if reason == "go-around":
@@ -637,6 +646,11 @@ def _impossible(a: dict, b: dict) -> bool:
     if dt <= 0:
         return False
     return dist / dt > MAX_SPEED_MPS or climb / dt > MAX_CLIMB_MPS  # NaN compares False, as offline
+
+
+def _relative(track_deg: float, rw: Runway) -> float:
+    """:func:`specmon.frame.relative_heading` on a float."""
+    return (track_deg - rw.heading_deg + 180.0) % 360.0 - 180.0
 
 
 def _haversine(lat1: float, lon1: float, lat2: float, lon2: float) -> float:
