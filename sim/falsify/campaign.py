@@ -188,7 +188,7 @@ def run_campaign(campaign: Campaign, out: str | Path | None = None, executor=Non
         path = out / "runs.jsonl"
         if resume:
             done = read_record(path, campaign.to_dict())
-        writer = RecordWriter(path, campaign.to_dict(), append=resume)
+        writer = RecordWriter(path, campaign.to_dict(), keep=[done[i] for i in sorted(done)])
     t0 = time.perf_counter()
     budget = campaign.budget
     runner = _Runner(campaign, executor, writer, done, out, progress, chunk, budget=budget, keep_traces=keep_traces)

@@ -12,8 +12,8 @@ robustness, minimised: a negative value is a falsifying run.
 * ``sobol``, ``halton``: scrambled quasi-random sequences (scipy.stats.qmc).
 * ``annealing``: scipy.optimize.dual_annealing (generalised simulated annealing with a local
   search), one run at a time.
-* ``nelder-mead``: Breach's global Nelder–Mead: the corners (when there are not too many)
-  and Halton seeds are run as one batch, then a local Nelder–Mead
+* ``nelder-mead``: Breach's global Nelder–Mead: the corners (at most 64: up to 6
+  dimensions) and 2·d Halton seeds are run as one batch, then a local Nelder–Mead
   (scipy.optimize.minimize) starts from the best seed, restarting from the next best one
   whenever it converges, until the budget is spent.
 * ``cma``: CMA-ES (the ``cma`` package, pip ``cma``; bounded to the cube), one
@@ -29,6 +29,10 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .space import SearchSpace
+
+
+#: global Nelder–Mead flies every corner first when there are at most this many
+MAX_CORNERS = 64
 
 
 class SearchStop(Exception):
@@ -106,11 +110,13 @@ def nelder_mead(evaluate: Evaluate, space: SearchSpace, budget: int, seed: int, 
     from scipy.optimize import minimize
 
     d = space.dims
-    n_seeds = max(2, min(budget // 3, 4 * d + 4))
     seeds: list[np.ndarray] = []
-    if 2 ** d <= max(4, budget // 4) and 2 ** d <= n_seeds:
+    if 2 ** d <= MAX_CORNERS:
+        # Breach starts at the corners: worst cases often sit at the ends of the ranges
+        # (bang-bang noise, the largest deviations)
         seeds += [np.array(c, dtype=float) for c in itertools.product((0.0, 1.0), repeat=d)]
-    seeds += list(_qmc("halton", d, n_seeds - len(seeds), seed)) if n_seeds > len(seeds) else []
+    n_quasi = max(2, min(budget // 4, 2 * d))
+    seeds += list(_qmc("halton", d, n_quasi, seed))
     values = evaluate(seeds)
     order = np.argsort(values, kind="stable")
     f = _one(evaluate)

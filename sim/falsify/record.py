@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Mapping
+from typing import Iterable, Mapping
 
 from specmon.errors import InputError
 
@@ -20,13 +20,23 @@ RECORD_FORMAT = "specmon-campaign/1"
 
 
 class RecordWriter:
-    def __init__(self, path: Path, campaign: Mapping, append: bool):
+    """Writes the header and ``keep`` (the runs of a resumed record), then appends each new run.
+
+    The file is rewritten rather than appended to on a resume, so that a last line cut short by
+    the interruption does not swallow the next record.
+    """
+
+    def __init__(self, path: Path, campaign: Mapping, keep: Iterable[RunRecord] = ()):
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
-        fresh = not append or not path.exists() or path.stat().st_size == 0
-        self._fh = path.open("a" if not fresh else "w", encoding="utf-8")
-        if fresh:
-            self._write({"format": RECORD_FORMAT, "campaign": dict(campaign)})
+        tmp = path.with_name(path.name + ".tmp")
+        self._fh = tmp.open("w", encoding="utf-8")
+        self._write({"format": RECORD_FORMAT, "campaign": dict(campaign)})
+        for record in keep:
+            self.add(record)
+        self._fh.close()
+        tmp.replace(path)
+        self._fh = path.open("a", encoding="utf-8")
 
     def _write(self, obj: Mapping) -> None:
         self._fh.write(json.dumps(obj, sort_keys=True) + "\n")
