@@ -100,16 +100,19 @@ class VisionEstimator:
         pose = solve_pose(self.camera, world, pixels, self.cfg.pose, self.prior)
         if pose is None or not _plausible(pose):
             return self._fail(t, "no plausible pose")
-        if self.prior is not None and _jumped(pose, self.prior, self.cfg):
+        if self.prior is not None and _jumped(pose, self.prior, self.cfg):  # vision pose vs the last one
             return self._fail(t, "pose jump")
         vision_pose = pose
         if h_baro is not None and math.isfinite(h_baro):
-            pose = refine_with_height(self.camera, world, pixels, pose, h_baro, self.cfg.pose)
+            if self.cfg.pose.baro_refit:
+                pose = refine_with_height(self.camera, world, pixels, pose, h_baro, self.cfg.pose)
+            else:
+                pose = pose.with_(h=float(h_baro))
         # the most-matches rule alone lets the index run ahead of the aircraft (closer
         # references have more features); never keep an index past the reference nearest
         # to the estimated distance
         self.best = max(self.best, min(reg.ref_index, self.stack.nearest(pose.x)))
-        self.h_ground, self.prior, self.lost = reg.h_frame_ground, pose, 0
+        self.h_ground, self.prior, self.lost = reg.h_frame_ground, vision_pose, 0
         confidence = min(1.0, reg.inliers / 30.0) * (1.0 - replaced.mean())
         return Estimate(t, True, pose, float(confidence), "", reg.ref_index, ref.landmark_set, pixels,
                         int(replaced.sum()), reg.inliers, vision_pose)

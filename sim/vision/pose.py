@@ -8,10 +8,13 @@ solutions the lower reprojection error, the other only when nearly as good and c
 the previous pose).  Either choice is a parameter, to compare them.
 
 The barometer feedback: with a height ``h_baro`` (delay-compensated, :mod:`.baro`), the
-pose is refined by least squares over the six aircraft states with the reprojection
-errors and the height as residuals (height weighted by its standard deviation), so that
-the height it knows well corrects the attitude, height and lateral deviation that the
-landmarks alone give poorly, as the paper feeds the barometer back.
+height replaces the vision height.  The paper also feeds it back into the attitude and the
+lateral deviation; :func:`refine_with_height` re-fits x and y to the landmark pixels at the
+barometric height (``PoseConfig(baro_refit=True)``).  Measured on the nominal JSBSim
+approach it made the distance worse (mean |x error| 6.2 m against 3.3 m: with the height
+fixed, the range comes from the depression angle, where a 0.05° pitch error is 8 m at
+600 m), and freeing the attitude as well made roll worse (0.14° against 0.06°), so the
+default takes the height alone.
 """
 
 from __future__ import annotations
@@ -28,8 +31,9 @@ from ..camera.geometry import euler_to_matrix
 class PoseConfig:
     position: str = "sqpnp"  # sqpnp | ippe | iterative
     orientation: str = "ippe"
-    pixel_std: float = 0.3
-    baro_std_m: float = 0.1
+    # feed the barometer's height back into x and y by re-fitting them at that height
+    # (refine_with_height); off by default: it made x worse in our runs (see below)
+    baro_refit: bool = False
 
 
 _FLAGS = {"sqpnp": "SOLVEPNP_SQPNP", "ippe": "SOLVEPNP_IPPE", "iterative": "SOLVEPNP_ITERATIVE"}
@@ -73,36 +77,40 @@ def solve_pose(camera: Camera, landmarks_w: np.ndarray, pixels: np.ndarray, cfg:
     return camera.aircraft_pose(r_cw, -r_cw @ centre)
 
 
-def _residuals(params: np.ndarray, camera: Camera, obj: np.ndarray, px: np.ndarray, h_baro: float,
-               cfg: PoseConfig) -> np.ndarray:
-    x, y, h, phi, theta, psi = params
-    pose = Pose(x, y, h, phi, theta, psi)
+def _residuals(xy: np.ndarray, camera: Camera, obj: np.ndarray, px: np.ndarray, start: Pose,
+               h_baro: float) -> np.ndarray:
+    pose = start.with_(x=float(xy[0]), y=float(xy[1]), h=h_baro)
     proj, _ = camera.project(pose, obj)
-    return np.concatenate([((proj - px) / cfg.pixel_std).ravel(), [(h - h_baro) / cfg.baro_std_m]])
+    return (proj - px).ravel()
 
 
 def refine_with_height(camera: Camera, landmarks_w: np.ndarray, pixels: np.ndarray, start: Pose, h_baro: float,
                        cfg: PoseConfig = PoseConfig(), iterations: int = 4) -> Pose:
-    """Gauss-Newton on the six states (numerical Jacobian).  Hand-written rather than
-    scipy.optimize.least_squares: six unknowns and a dozen residuals, and scipy's overhead
-    (about 25 ms a call, measured) alone would break the 30 frames-per-second budget."""
+    """Height from the barometer, then the distance and lateral deviation that best reproject
+    the landmarks at that height (Gauss-Newton, numerical Jacobian), orientation kept.
+
+    The barometer fixes the one coordinate the landmarks give worst, and the fixed height
+    pins the range along the line of sight.  Freeing the attitude too (all six states, the
+    height as a weighted residual) made roll worse in our runs (mean |error| 0.14° against
+    0.06° without the barometer), so the attitude stays the PnP one.  Hand-written rather
+    than scipy.optimize.least_squares, whose overhead (~25 ms a call, measured) alone would
+    break the 30 frames-per-second budget."""
     obj = np.asarray(landmarks_w, float)
     px = np.asarray(pixels, float)
-    p = np.array(start.as_tuple(), float)
-    p[2] = h_baro
-    steps = np.array([1e-3 * max(abs(p[0]), 1.0), 1e-3, 1e-3, 1e-4, 1e-4, 1e-4])
+    p = np.array([start.x, start.y], float)
+    steps = np.array([1e-3 * max(abs(p[0]), 1.0), 1e-3])
     for _ in range(iterations):
-        r0 = _residuals(p, camera, obj, px, h_baro, cfg)
-        jac = np.empty((len(r0), 6))
-        for j in range(6):
+        r0 = _residuals(p, camera, obj, px, start, h_baro)
+        jac = np.empty((len(r0), 2))
+        for j in range(2):
             q = p.copy()
             q[j] += steps[j]
-            jac[:, j] = (_residuals(q, camera, obj, px, h_baro, cfg) - r0) / steps[j]
+            jac[:, j] = (_residuals(q, camera, obj, px, start, h_baro) - r0) / steps[j]
         delta, *_ = np.linalg.lstsq(jac, -r0, rcond=None)
         p = p + delta
         if np.all(np.abs(delta) < steps):
             break
-    return Pose(*map(float, p))
+    return start.with_(x=float(p[0]), y=float(p[1]), h=float(h_baro))
 
 
 __all__ = ["PoseConfig", "solve_pose", "refine_with_height", "euler_to_matrix"]

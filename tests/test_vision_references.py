@@ -1,0 +1,43 @@
+"""The reference stack: exact landmark annotations, spacing, the 20 m landmark switch."""
+
+import numpy as np
+
+from sim.camera import Camera
+from sim.camera import markings as mk
+from sim.vision.references import StackConfig, build_stack, reference_xs
+
+from vision_fixtures import SMALL, karb, scene, small_stack
+
+
+def test_reference_landmarks_are_the_projections_of_the_landmarks():
+    stack, cam, geom = small_stack(), Camera(), scene().geometry
+    for ref in stack.refs[::7]:
+        px, depth = cam.project(ref.pose, mk.landmarks(geom, ref.landmark_set))
+        assert np.all(depth > 0)
+        np.testing.assert_allclose(ref.landmarks_px, px, atol=1e-9)
+        assert len(ref.points) >= 15, f"reference at x={ref.pose.x:.0f} m has too few features"
+
+
+def test_landmark_switch_at_20_m():
+    stack = small_stack()
+    for ref in stack.refs:
+        assert ref.landmark_set == ("corners" if ref.pose.x >= 20.0 else "aiming")
+    assert {r.landmark_set for r in stack.refs} == {"corners", "aiming"}
+
+
+def test_spacing_lets_the_best_index_follow_at_50_m_s_and_20_hz():
+    xs = np.array(reference_xs(StackConfig(), mk.aiming_point(karb().length_m)[0]))
+    steps = -np.diff(xs)
+    assert np.all(steps >= StackConfig().min_step_m - 1e-9)
+    # a frame every 2.5 m: the previous best and the two after it always bracket the aircraft
+    corners = xs[1:] >= 20
+    assert np.all(steps[corners] <= 0.06 * xs[:-1][corners] + 1.5)
+
+
+def test_stack_is_deterministic():
+    cfg = StackConfig(x_max_m=120.0, x_min_m=100.0)
+    a = build_stack(karb(), Camera(), scene(), cfg)
+    b = build_stack(karb(), Camera(), scene(), cfg)
+    assert len(a) == len(b) >= 2
+    for ra, rb in zip(a.refs, b.refs):
+        assert np.array_equal(ra.points, rb.points) and np.array_equal(ra.descriptors, rb.descriptors)
