@@ -23,7 +23,7 @@ from .trace import Datum, Trace
 from .units import FT, pressure_to_qnh_offset_m
 
 ALIGN_CONE_DEG = 3.0  # detection cone half-angle around the centreline (Φ4 uses 2°)
-ALIGN_CONE_BASE_M = 3048.0  # the cone's apex sits this far past the threshold, like Φ4's d_r
+ALIGN_CONE_BASE_M = 3048.0  # the cone's apex past the threshold when the runway length is unknown (Φ4's d_r)
 ALIGN_HEADING_DEG = 30.0  # track within this of the runway heading
 MAX_APPROACH_X_M = 25_000.0
 MAX_APPROACH_H_M = 1500.0  # above the threshold (generous: the datum is not known yet)
@@ -64,7 +64,10 @@ def aligned_mask(trace: Trace, runway: Runway, offset_m: float = 0.0):
     x, y, h = frame.position(d[S.LAT], d[S.LON], d[S.ALT].to_numpy(dtype=float) + offset_m, runway)
     rel = _relative_track(trace, runway, x, y)
     length = runway.length_m if runway.length_m > 0 else 3000.0
-    cone = (np.maximum(x, 0.0) + ALIGN_CONE_BASE_M) * math.tan(math.radians(ALIGN_CONE_DEG))
+    # the cone's apex sits a runway length past the threshold (where a localizer would be),
+    # so that a 100-m strip gets a narrow cone and a 3-km runway one like Φ4's
+    base = runway.length_m if runway.length_m > 0 else ALIGN_CONE_BASE_M
+    cone = (np.maximum(x, 0.0) + base) * math.tan(math.radians(ALIGN_CONE_DEG))
     width = max(runway.width_m if runway.width_m > 0 else 45.0, 45.0)
     on_runway = (x <= 0) & (x > -length) & (np.abs(y) < width)
     low = ~(h > MAX_APPROACH_H_M)  # NaN altitude (on ground in FR24) counts as low
@@ -120,6 +123,8 @@ def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runw
             near = (x[a:b + 1] < 8000) & (x[a:b + 1] > -500)
             if b - a < 2 or not near.any():
                 continue
+            if _airborne_before_threshold(trace, x, a, b) < 3:
+                continue  # taxiing or ground handling along the runway, not an approach
             if np.nanmin(x[a:b + 1]) > 8000:  # still far out where the track ends: not yet on final
                 continue
             score = int(((x[a:b + 1] > 0) & (x[a:b + 1] < 10_000)).sum())
@@ -139,6 +144,16 @@ def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runw
     for s in chosen:
         s.outcome = _outcome(trace, s)
     return chosen
+
+
+def _airborne_before_threshold(trace: Trace, x: np.ndarray, a: int, b: int) -> int:
+    d = trace.data.iloc[a:b + 1]
+    before = x[a:b + 1] > 0
+    if S.ONGROUND in d.columns:
+        before &= ~(d[S.ONGROUND].to_numpy(dtype=float) > 0.5)
+    if S.GROUNDSPEED in d.columns:
+        before &= ~(d[S.GROUNDSPEED].to_numpy(dtype=float) < 3.0)  # walking pace: on the ground
+    return int(before.sum())
 
 
 def _outcome(trace: Trace, seg: Segment) -> str:

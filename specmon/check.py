@@ -176,21 +176,22 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
         aim = values.get("d", 1000 * FT)
         x_gate = (opts.from_x if opts.from_x is not None else opts.gate_height_m / tan_a - aim)
         x_end = h_f / tan_a - aim
-        gate_rows = np.flatnonzero(x[:n_seg] <= x_gate)
+        inside = x <= x_gate
         gate_text = (f"x ≤ {x_gate:.0f} m (heights unknown: where the nominal {values.get('alpha', 3.0):g}° path "
                      f"is at the gate)")
         h = np.where(x <= x_end, -np.inf, np.inf)  # ends the window below by distance
         psi_all = np.where(x <= x_end, np.inf, -np.inf)
     elif opts.from_x is not None:
-        gate_rows = np.flatnonzero(x[:n_seg] <= opts.from_x)
+        inside = x <= opts.from_x
         gate_text = f"x ≤ {opts.from_x:g} m (--from-x)"
     elif framed.meta.get("window_from_x") is not None:
         fx = float(framed.meta["window_from_x"])
-        gate_rows = np.flatnonzero(x[:n_seg] <= fx)
+        inside = x <= fx
         gate_text = f"x ≤ {fx:g} m (from the trace file)"
     else:
-        gate_rows = np.flatnonzero(h[:n_seg] <= opts.gate_height_m)
+        inside = h <= opts.gate_height_m
         gate_text = f"established on the centreline and below {opts.gate_height_m / FT:.0f} ft above the threshold"
+    gate_rows = np.flatnonzero(inside[:n_seg])
     if not len(gate_rows):
         raise InputError(f"approach to {seg.runway.name}: the track never passes the gate ({gate_text}); "
                          f"it stays above {np.nanmin(h[:n_seg]):.0f} m", framed.source)
@@ -207,6 +208,10 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
         end = n_seg - 1
         end_text = "the data end before h ≤ h_f"
         open_end = True
+    # the window starts where the aircraft last entered the gate before the end: an aircraft
+    # that climbs back out (a model's aerobatics, a circuit) restarts its final approach
+    while g < end and not inside[g:end].all():
+        g += int(np.flatnonzero(~inside[g:end])[-1]) + 1
     win = framed.rows(g, end + 1)
     if not heights_known:
         psi = psi_all[g:end + 1]

@@ -52,7 +52,7 @@ FLIGHT_SUFFIXES = {".csv", ".json", ".gz", ".parquet", ".pq", ".tlog", ".bin", "
 def add_parser(sub) -> argparse.ArgumentParser:
     p = sub.add_parser("check", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("paths", nargs="+", metavar="FILE|DIR", help="flight files, or directories of them")
+    p.add_argument("paths", nargs="*", metavar="FILE|DIR", help="flight files, or directories of them")
     src = p.add_argument_group("input")
     src.add_argument("--format", metavar="NAME", help="file format (default: detected); see --list-formats")
     src.add_argument("--list-formats", action="store_true", help="list the formats and exit")
@@ -154,6 +154,8 @@ def run(args) -> int:
         for name, desc in FORMATS.items():
             print(f"{name:10s} {desc}")
         return 0
+    if not args.paths:
+        raise InputError("give one or more flight files or directories (see specmon check --help)", "specmon check")
     opts = options_from_args(args)
     files = expand(args.paths)
     mapping = _mapping(args)
