@@ -37,7 +37,8 @@ ATTITUDE_MAX_AGE_S = 0.5  # as the log reader's ATTITUDE_MAX_GAP_S
 AIR_DATA_MAX_AGE_S = 1.5
 LOOPBACK = "127.0.0.1"
 FLUSH_EVERY_S = 1.0
-REORDER_WINDOW = 16  # a sequence number this far behind the last is a late packet, not a restart
+REORDER_WINDOW = 16
+RETRY_S = 0.5  # a failed link is opened again after this  # a sequence number this far behind the last is a late packet, not a restart
 
 
 def connection_device(text: str) -> tuple[str, dict]:
@@ -113,6 +114,9 @@ class LinkStats:
     reordered: int = 0
     restarts: int = 0
     positions: int = 0
+    link_errors: int = 0  # the link failed and was opened again
+    reopened: int = 0
+    last_error: str = ""
     last_packet_t: float | None = None
     by_type: dict[str, int] = field(default_factory=dict)
 
@@ -187,28 +191,48 @@ class MavlinkLink:
 
     def __init__(self, connection: str, record: str | Path | None = None, dialect: str = "ardupilotmega",
                  source_system: int = 255, source_component: int = 190):
-        from pymavlink import mavutil
-
         self.connection = connection
         device, kwargs = connection_device(connection)
         self.device = device
+        self._open_args = (device, dict(kwargs, dialect=dialect, source_system=source_system,
+                                        source_component=source_component))
         try:
-            with _logs.quiet():
-                self.conn = mavutil.mavlink_connection(device, dialect=dialect, source_system=source_system,
-                                                       source_component=source_component, **kwargs)
+            self.conn = self._open()
         except Exception as exc:  # pymavlink raises OSError, SerialException, socket errors …
             raise InputError(f"cannot open the MAVLink link: {exc}", connection) from None
-        self.conn.robust_parsing = True
-        self.conn.mav.robust_parsing = True
+        self._retry_at = 0.0
         self.recorder = TlogRecorder(record) if record else None
         self.stats = LinkStats()
         self.systems: dict[int, SystemState] = {}
         self._seq: dict[tuple[int, int], _SeqState] = {}
         self._clients = 0
 
+    def _open(self):
+        from pymavlink import mavutil
+
+        device, kwargs = self._open_args
+        with _logs.quiet():
+            conn = mavutil.mavlink_connection(device, **kwargs)
+        conn.robust_parsing = True
+        conn.mav.robust_parsing = True
+        return conn
+
+    def _lost(self, exc: Exception) -> None:
+        """The link failed (TCP server gone, serial port unplugged): retry, don't end the session."""
+        self.stats.link_errors += 1
+        self.stats.last_error = str(exc)
+        try:
+            self.conn.close()
+        except Exception:  # already dead
+            pass
+        self.conn = None
+        self._retry_at = time.monotonic() + RETRY_S
+
     def close(self) -> None:
         if self.recorder is not None:
             self.recorder.close()
+        if self.conn is None:
+            return
         try:
             self.conn.close()
         except Exception:  # closing a dead socket or port must not hide the session's result
@@ -250,17 +274,37 @@ class MavlinkLink:
 
     def messages(self, timeout: float = 0.2) -> Iterator[tuple[float, object, str] | None]:
         """``(receive time, message, sequence verdict)`` per decoded packet; ``None`` when idle."""
-        conn = self.conn
         while True:
+            if self.conn is None:
+                if time.monotonic() >= self._retry_at:
+                    try:
+                        self.conn = self._open()
+                        self.stats.reopened += 1
+                        if self.stats.packets:
+                            self.stats.restarts += 1  # the far end went away and came back
+                        self._seq.clear()
+                    except Exception as exc:  # still down
+                        self._lost(exc)
+                if self.conn is None:
+                    if self.recorder is not None:
+                        self.recorder.maybe_flush()
+                    yield None
+                    time.sleep(timeout)
+                    continue
+            conn = self.conn
             try:
                 msg = conn.recv_msg()
             except (OSError, ValueError) as exc:  # a dead serial port or socket
-                raise InputError(f"the link failed: {exc}", self.connection) from None
+                self._lost(exc)
+                continue
             if msg is None:
                 if self.recorder is not None:
                     self.recorder.maybe_flush()
                 yield None
-                conn.select(timeout)
+                try:
+                    conn.select(timeout)
+                except (OSError, ValueError) as exc:
+                    self._lost(exc)
                 continue
             t_us = time.time_ns() // 1000
             if msg.get_type() == "BAD_DATA":
@@ -303,6 +347,8 @@ class MavlinkLink:
     def send_statustext(self, text: str, severity: int = 4) -> None:
         """STATUSTEXT to the ground station (severity 4 = MAV_SEVERITY_WARNING)."""
         data = text.encode("ascii", errors="replace")[:50]
+        if self.conn is None:
+            return
         try:
             self.conn.mav.statustext_send(severity, data)
         except OSError:  # no peer yet (udpin before the first packet): nothing to tell

@@ -108,9 +108,13 @@ class MavlinkSender(threading.Thread):
     and, as a restarted router does, sequence numbers from 0 again when the packets say so).
     """
 
-    def __init__(self, port: int, schedule: list, pace_s: float = 0.002):
+    def __init__(self, port: int, schedule: list, pace_s: float = 0.002, transport: str = "udp"):
         super().__init__(daemon=True)
         self.port, self.schedule, self.pace_s = port, schedule, pace_s
+        self.transport = transport
+        # TCP: the sender is the server (as SITL and mavlink-routerd are): listening before the
+        # monitor connects
+        self._tcp = self._open() if transport == "tcp" else None
         self.sent = 0
         self.received: list = []  # what the monitor sent back (STATUSTEXT alerts)
         self.done = threading.Event()
@@ -127,11 +131,25 @@ class MavlinkSender(threading.Thread):
     def _open(self):
         from pymavlink import mavutil
 
+        if self.transport == "tcp":
+            return mavutil.mavlink_connection(f"tcpin:127.0.0.1:{self.port}", source_system=1)
         return mavutil.mavlink_connection(f"udpout:127.0.0.1:{self.port}", source_system=1)
 
+    def _connected(self, conn) -> None:
+        if self.transport != "tcp":
+            return
+        end = time.monotonic() + 10.0
+        while conn.port is None and time.monotonic() < end:
+            conn.recv()  # accepts the monitor's connection
+            time.sleep(0.01)
+
     def run(self):
-        wait_bound_udp(self.port)
-        conn = self._open()
+        if self.transport == "tcp":
+            conn = self._tcp
+        else:
+            wait_bound_udp(self.port)
+            conn = self._open()
+        self._connected(conn)
         try:
             for item in self.schedule:
                 if self._halt.is_set():
@@ -150,6 +168,7 @@ class MavlinkSender(threading.Thread):
                 elif item[0] == "restart":
                     conn.close()
                     conn = self._open()
+                    self._connected(conn)
             end = time.monotonic() + 0.5  # answers still on their way
             while time.monotonic() < end:
                 self._listen(conn)

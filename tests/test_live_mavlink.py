@@ -45,13 +45,15 @@ def config(runway=KARB, vso=VSO, spec=SPEC):
                       vanish_after_s=30.0)
 
 
-def drive(schedule, tmp_path, runway=KARB, vso=VSO, spec=SPEC, pace_s=PACE, limit_s=30.0):
+def drive(schedule, tmp_path, runway=KARB, vso=VSO, spec=SPEC, pace_s=PACE, limit_s=30.0, transport="udp"):
     """Run the live loop (as the CLI does) against a sender; returns (events, link, record)."""
-    port = free_port()
+    import socket
+
+    port = free_port(socket.SOCK_STREAM if transport == "tcp" else socket.SOCK_DGRAM)
     record = tmp_path / "live.tlog"
-    link = MavlinkLink(f"udp:127.0.0.1:{port}", record=record)
+    sender = MavlinkSender(port, schedule, pace_s=pace_s, transport=transport)
+    link = MavlinkLink(f"{transport}:127.0.0.1:{port}", record=record)
     session = LiveSession(config(runway, vso, spec))
-    sender = MavlinkSender(port, schedule, pace_s=pace_s)
     sender.start()
     events = []
     deadline = time.monotonic() + limit_s
@@ -221,6 +223,19 @@ def test_sender_restarting(tmp_path):
     assert online[0].status == "satisfied"
 
 
+def test_tcp_link_with_the_server_restarting(tmp_path):
+    first = synthetic_approach(KARB)
+    k = len(first) // 2
+    second = synthetic_approach(KARB, seq_start=-k)
+    events, link, record, _ = drive(first[:k] + [("restart",)] + second[k:], tmp_path, transport="tcp")
+    assert link.stats.restarts == 1 and link.stats.lost == 0
+    assert link.stats.packets > 0.8 * len(first)  # what was sent while reconnecting is lost, no more
+    online = assert_same_as_offline(events, record)
+    assert online[0].status in ("satisfied", "unknown")  # unknown if the reconnection took > max gap
+    if any(isinstance(e, Stale) and e.gap_marked for e in events):
+        assert online[0].status == "unknown"
+
+
 def test_garbage_bytes_counted_and_skipped(tmp_path):
     rnd = random.Random(3)
     pkts = synthetic_approach(KARB)
@@ -273,5 +288,12 @@ def test_cli_live_session_with_alert(tmp_path, capsys):
     doc = json.loads(report.read_text())
     flights = doc["flights"]
     assert flights and flights[0]["approaches"][0]["verdicts"][0]["status"] == "violated"
-    # the recording is the stream: the offline check on it agrees
-    assert statuses(offline(record, vso=48 * 0.514444))[0] == ("phi", "violated")
+    # the recording is the stream: `specmon check` of it gives the same verdicts
+    checked = tmp_path / "check.json"
+    rc_check = main(["check", str(record), "--runway", "KARB/06", "--vso", "48kt", "--max-gap", "1",
+                     "--json", str(checked), "--quiet"])
+    assert rc_check == 1
+    again = json.loads(checked.read_text())["flights"][0]["approaches"][0]["verdicts"]
+    live = flights[0]["approaches"][0]["verdicts"]
+    assert [(v["id"], v["status"], v["robustness"]) for v in again] == \
+        [(v["id"], v["status"], v["robustness"]) for v in live]
