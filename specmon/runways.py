@@ -103,6 +103,7 @@ class RunwayDatabase:
         self.table = table.reset_index(drop=True)
         self.source = source
         self._runways: dict[int, Runway] = {}
+        self._latlon: tuple[np.ndarray, np.ndarray] | None = None
 
     @classmethod
     @lru_cache(maxsize=1)
@@ -137,9 +138,11 @@ class RunwayDatabase:
     def near(self, lat: float, lon: float, radius_m: float) -> list[Runway]:
         lat_tol = radius_m / 111_000.0
         lon_tol = lat_tol / max(math.cos(math.radians(lat)), 0.05)
-        t = self.table
-        box = ((t["lat"] - lat).abs() < lat_tol) & ((((t["lon"] - lon + 180) % 360) - 180).abs() < lon_tol)
-        idx = np.flatnonzero(box.to_numpy())
+        if self._latlon is None:  # numpy, not pandas: a fleet run calls this a dozen times a flight
+            self._latlon = (self.table["lat"].to_numpy(dtype=float), self.table["lon"].to_numpy(dtype=float))
+        t_lat, t_lon = self._latlon
+        box = (np.abs(t_lat - lat) < lat_tol) & (np.abs(((t_lon - lon + 180) % 360) - 180) < lon_tol)
+        idx = np.flatnonzero(box)
         out = [self._runway(i) for i in idx]
         return [r for r in out if haversine_m(lat, lon, r.lat, r.lon) <= radius_m]
 
