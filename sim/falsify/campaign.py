@@ -109,6 +109,7 @@ class _Runner:
         if left <= 0:
             self.stop = "budget"
             raise SearchStop(self.stop)
+        asked = len(batch)
         batch = list(batch)[:left]
         requests = []
         for values in batch:
@@ -144,10 +145,9 @@ class _Runner:
             self.stop = "falsified"
         elif self.next_index >= self.budget:
             self.stop = "budget"
-        if self.stop and len(values) < len(batch):
-            raise SearchStop(self.stop)
-        if self.stop == "falsified":
-            raise SearchStop(self.stop)
+        if self.stop == "falsified" or len(values) < asked:
+            # a method must not go on with fewer values than it asked for (CMA-ES's tell)
+            raise SearchStop(self.stop or "budget")
         return values
 
     def _report(self, rec: RunRecord) -> None:

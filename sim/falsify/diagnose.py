@@ -52,7 +52,7 @@ class Excursion:
     lead_s: float | None  # how long before the violation it began
 
     def text(self) -> str:
-        what = "no estimate" if not np.isfinite(self.worst_error) else (
+        what = "no estimate (held)" if self.state == "estimate" else (
             f"|error| up to {self.worst_error:.3g} {UNITS.get(self.state, '')} (budget {self.budget:.3g})")
         lead = f", {self.lead_s:.1f} s before the violation" if self.lead_s is not None else ""
         return (f"{self.state}: {what} from t = {self.t_start:.2f} s (x = {self.x_start:.0f} m) for "
@@ -74,41 +74,47 @@ class Diagnosis:
 
 
 def perception_excursions(trace, budgets: Mapping[str, tuple[float, bool]] | None = None,
-                          until_t: float | None = None) -> list[Excursion]:
-    """Stretches where a state's perception error left its budget (before ``until_t``)."""
+                          until_t: float | None = None, merge_s: float = 0.5) -> list[Excursion]:
+    """Stretches where a state's perception error left its budget (before ``until_t``).
+
+    Samples without an estimate (``est_valid`` false: the runway out of view, a lost frame)
+    make their own excursions, under the name ``estimate``; stretches less than ``merge_s``
+    apart are one excursion (an estimate that flickers around its budget is one event).
+    """
     budgets = PAPER_BUDGETS if budgets is None else budgets
     d = trace.data
     t = d[S.TIME].to_numpy(float)
     keep = np.ones(len(t), bool) if until_t is None else t <= until_t + 1e-9
     valid = d["est_valid"].to_numpy(bool) if "est_valid" in d else np.ones(len(t), bool)
     x = d["true_x"].to_numpy(float)
-    out: list[Excursion] = []
+    out: list[Excursion] = _stretches("estimate", keep & ~valid, t, x, np.full(len(t), np.nan),
+                                      np.zeros(len(t)), until_t, merge_s)
     for state, (bound, relative) in budgets.items():
         est, true = f"{S.EST_PREFIX}{state}", f"{S.TRUE_PREFIX}{state}"
         if est not in d or true not in d:
             continue
         err = np.abs(d[est].to_numpy(float) - d[true].to_numpy(float))
         budget = bound * np.abs(d[true].to_numpy(float)) if relative else np.full(len(t), bound)
-        bad = keep & ((err > budget) | ~valid | ~np.isfinite(err))
-        out += _stretches(state, bad, t, x, np.where(valid, err, np.nan), budget, until_t)
+        bad = keep & valid & (~np.isfinite(err) | (err > budget))
+        out += _stretches(state, bad, t, x, err, budget, until_t, merge_s)
     return sorted(out, key=lambda e: (e.t_start, e.state))
 
 
-def _stretches(state, bad, t, x, err, budget, until_t) -> list[Excursion]:
+def _stretches(state, bad, t, x, err, budget, until_t, merge_s: float = 0.0) -> list[Excursion]:
     out = []
     idx = np.flatnonzero(bad)
     if not len(idx):
         return out
-    breaks = np.flatnonzero(np.diff(idx) > 1)
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    breaks = np.flatnonzero(t[idx[1:]] - t[idx[:-1]] > max(merge_s, 1.5 * dt))
     starts = np.r_[idx[0], idx[breaks + 1]]
     ends = np.r_[idx[breaks], idx[-1]]
-    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     for a, b in zip(starts, ends):
-        seg = err[a:b + 1]
+        seg = err[a:b + 1] - budget[a:b + 1]
         if np.all(np.isnan(seg)):
             worst_i, worst = a, float("nan")
         else:
-            worst_i = a + int(np.nanargmax(seg - budget[a:b + 1]))
+            worst_i = a + int(np.nanargmax(seg))
             worst = float(err[worst_i])
         out.append(Excursion(state, float(t[a]), float(t[b]), float(x[a]), float(t[b] - t[a] + dt), worst,
                              float(budget[worst_i]), None if until_t is None else float(until_t - t[a])))

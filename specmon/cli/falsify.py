@@ -220,9 +220,17 @@ def report(result, out: Path, args) -> None:
         best = min(result.records, key=lambda r: r.objective)
         shown = {k: v for k, v in best.params.items() if not k.startswith("levels.")}
         print(f"lowest objective {best.objective:.4g} at run {best.index + 1}: {json.dumps(shown)}")
+    from sim.table2 import PAPER
+
+    paper_sweep = {f"noise.{k}": v for k, v in PAPER.items()}
+    if result.sweep:
+        print(f"  {'parameter':22s} {'tolerable':>9s} {'first failing':>13s}  {'fails':12s} {'paper':>18s} "
+              f"{'paper fails':>11s}  runs")
     for row in result.sweep:
-        print(f"  {row['parameter']:22s} tolerable {row['tolerable']!s:>8s}  first failing {row['failing']!s:>8s}  "
-              f"fails {','.join(row['failed_specs']) or '—'}  ({row['runs']} runs)")
+        paper, paper_spec = paper_sweep.get(row["parameter"], ("", ""))
+        print(f"  {row['parameter']:22s} {row['tolerable']!s:>9s} {row['failing']!s:>13s}  "
+              f"{','.join(row['failed_specs']) or '—':12s} {paper:>18s} {paper_spec:>11s}  {row['runs']}"
+              + ("" if row["complete"] else " (budget spent)"))
     figures, region = [], None
     names = [p.name for p in c.space.parameters]
     if c.kind == "search" and {"dy", "dh"} <= set(names) and c.method == "grid" and result.records:
@@ -247,9 +255,6 @@ def report(result, out: Path, args) -> None:
         if diagnoses:
             print("causes: " + ", ".join(f"{k} {n}" for k, n in spread(list(diagnoses.values())).items() if n))
     html = args.html or out / "report.html"
-    from sim.table2 import PAPER
-
-    paper_sweep = {f"noise.{k}": v for k, v in PAPER.items()}
     write_campaign_html(result, html, figures, diagnoses, paper_sweep, region)
     print(f"record: {out / 'runs.jsonl'}; report: {html}")
     for index, path in sorted(result.counterexamples.items())[:3]:

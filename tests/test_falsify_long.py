@@ -1,0 +1,50 @@
+"""Whole campaigns (long: run with -m long): the paper's grid, a Table 2 sweep, vision in the loop."""
+
+import pytest
+
+from sim.falsify import load_campaign, run_campaign
+from sim.falsify.diagnose import diagnose
+from sim.falsify.evaluate import RunRequest, evaluate
+from sim.falsify.execute import LocalExecutor
+from sim.falsify.figures import acceptable_region, satisfaction_figure
+
+pytestmark = pytest.mark.long
+
+
+def test_the_441_run_truth_grid(tmp_path):
+    c = load_campaign("grid-truth")
+    ex = LocalExecutor()
+    try:
+        result = run_campaign(c, tmp_path, ex)
+    finally:
+        ex.close()
+    assert len(result.records) == 441 and result.stop in ("budget", "method finished")
+    assert all(r.stop_reason == "h<=h_f" for r in result.records)  # early_stop = false: every Φi decided
+    centre = next(r for r in result.records if r.params == {"dy": 0.0, "dh": 0.0})
+    assert centre.statuses["phi"] == "satisfied"
+    region = acceptable_region(result.records)
+    assert region["dy"][0] <= 0 <= region["dy"][1] and region["dh"][0] <= 0 <= region["dh"][1]
+    assert satisfaction_figure(result.records, tmp_path / "s.png", paper_region=c.paper_region).stat().st_size > 10_000
+
+
+def test_table2_sweep_on_y_finds_a_tolerable_bound(tmp_path):
+    from sim.falsify import campaign_from_dict
+
+    c = campaign_from_dict({"kind": "sweep", "budget": 200, "fixed": {"noise_mode": "piecewise", "noise_hold": 1.0},
+                            "sweep": {"samples": 5, "levels": {"noise.y": [0.5, 1, 2, 4, 8, 16]}}})
+    result = run_campaign(c, tmp_path)
+    (row,) = result.sweep
+    assert row["failing"] is not None and row["tolerable"] is not None and row["tolerable"] < row["failing"]
+    assert row["failed_specs"]
+
+
+def test_vision_in_the_loop_counterexample_is_diagnosed():
+    pytest.importorskip("sim.vision.source")
+    # a camera mount 2° off in yaw: the estimate of y and psi is wrong, the truth run is fine
+    req = RunRequest(0, {"camera.misalignment_yaw": 2.0}, source="vision", keep_trace="always", early_stop=True)
+    out = evaluate(req)
+    if not out.record.falsified:
+        pytest.fail(f"expected the misaligned camera to falsify Φ: {out.record.statuses}")
+    d = diagnose(out.trace, out.record, req)
+    assert d.cause in ("perception", "both")
+    assert d.counterfactual["statuses"]["phi"] == "satisfied"
