@@ -18,7 +18,7 @@ from .. import __version__
 from ..monitor import SATISFIED, UNKNOWN, VIOLATED, Verdict
 from ..result import ApproachResult, FlightResult
 from ..spec import Spec
-from ..trace import Finding
+from ..trace import Datum, Finding
 from . import common as C
 from .schema import SCHEMA_ID
 
@@ -64,7 +64,7 @@ def finding_json(f: Finding) -> dict:
 
 def approach_json(a: ApproachResult) -> dict:
     status = C.approach_status(a)
-    d = a.datum
+    d = a.datum if a.datum is not None else Datum("unresolved", 0.0, math.nan, "no datum given")
     return {
         "index": a.index,
         "runway": {k: getattr(a.runway, k) for k in _RUNWAY_FIELDS},
