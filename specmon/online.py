@@ -5,16 +5,22 @@ interval [lower, upper] for Φ and each Φi and a verdict that is final as soon 
 decided; ``finish(open_end)`` returns exactly what :func:`specmon.monitor.evaluate` returns on
 the same samples.  The semantics are the offline monitor's (its docstring):
 
-* ρ(φ U ψ) = max_k min(ψ_k, min_{j<k} φ_j) (rtamt's discrete-time until).  Online this is a
-  running prefix minimum P of φ and a running best value B, O(1) per sample — which is how
-  the unbounded until, that rtamt's online monitor refuses, is monitored here.
-* Unknown samples (NaN, a missing key, the phantom sample of a gap) make three tracks: the
-  lower bound with unknowns at −∞, the upper bound with unknowns at +∞, and the value over
-  the known samples only.  Until the first unknown an until keeps one track ("exact").
-* While the trace runs its future is unknown, i.e. the running interval is the one of an open
-  end: [B_lower, max(B_upper, P_upper)].  B_lower never decreases and max(B_upper, P_upper)
-  never increases (a later candidate min(ψ, P) is at most P), so the interval only narrows
-  and a verdict, once satisfied (lower > 0) or violated (upper < 0), is final.
+* Φ = (Φ1 ∧ … ∧ Φ5) U (h ≤ h_f) with rtamt's discrete-time until,
+  ρ = max_k min(ψ_k, min_{j<k} φ_j).  Online this is a running prefix minimum P of φ and a
+  running best value B, O(1) per sample — the unbounded until, which rtamt's online monitor
+  refuses, monitored exactly.
+* Each Φi is "always Φi" over the judged samples (those before h ≤ h_f is first met): a
+  running minimum U.  Until the window ends its interval is [−∞, U] (a later sample may still
+  break it); at the end [U, U], or [−∞, U] if a sample or a gap in it was unknown.
+* Unknown samples (NaN, None, a missing key, the phantom sample of a gap) give Φ's until
+  three tracks: the lower bound with unknowns at −∞, the upper bound with unknowns at +∞,
+  and the value over the known samples only; until the first unknown it keeps one track.
+  The altitude datum's ± uncertainty widens the margins of the bounds on h, as offline.
+* While the trace runs its future is unknown, so the running interval is the offline one of
+  the samples so far with an open end: for Φ [B_lower, max(B_upper, P_upper)].  Lower bounds
+  never decrease and upper bounds never increase (a later candidate min(ψ, P) is at most P),
+  so a verdict, once satisfied (lower > 0) or violated (upper < 0), is final; each is
+  announced once, in ``OnlineStatus.changes``.
 
 Speed: the per-sample work is compiled, once per monitor, into one plain-Python function
 (the folded bound expressions and the until updates inlined, state in closure cells),

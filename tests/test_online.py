@@ -260,6 +260,10 @@ bounds = [ { signal = "y", lower = "-a*sqrt(abs(x))", upper = "a*tand(45)*sqrt(a
 id = "fast"
 name = "speed"
 bounds = [ { signal = "u", lower = "a**3 + x/1000" } ]
+[[specification]]
+id = "trig"
+name = "functions of a signal"
+bounds = [ { signal = "w", lower = "-a*sind(x/7)", upper = "a*cosd(x/3) + tan(y/100) + 2" } ]
 """
 
 
