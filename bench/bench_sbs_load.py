@@ -175,7 +175,8 @@ def main() -> int:
             window_heard = {k: t for k, t in window_heard.items() if now - t <= 30.0}
             r = rss_mb()
             rss_peak = max(rss_peak, r)
-            concurrent.append((now, heard, len(session.in_progress()), len(session.tracks), r))
+            held = sum(len(t.history) + len(t.approach) for t in session.tracks.values())
+            concurrent.append((now, heard, len(session.in_progress()), len(session.tracks), r, held))
     cpu = time.thread_time() - cpu0
     closing = session.close()
     us = per_msg / 1e3
@@ -202,6 +203,8 @@ def main() -> int:
     print(f"RSS: {rss0:.0f} MB before the feed, peak {rss_peak:.0f} MB, first quarter "
           f"{concurrent[len(concurrent) // 4][4]:.0f} MB, last {concurrent[-1][4]:.0f} MB; tracked aircraft "
           f"at the end {len(session.tracks)} (assembler {len(asm.aircraft)})")
+    print(f"samples held by the session (all aircraft): first quarter {concurrent[len(concurrent) // 4][5]}, "
+          f"max {max(c[5] for c in concurrent)}, last {concurrent[-1][5]}")
     print(f"target: mean < 1000 µs per message -> {'met' if us.mean() < 1000 else 'NOT met'}")
     return 0
 

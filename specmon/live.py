@@ -204,7 +204,9 @@ class AircraftTrack:
     @property
     def label(self) -> str:
         a = self.aircraft
-        return str(a.get("callsign") or a.get("icao24") or a.get("sysid") or self.key)
+        if a.get("callsign") or a.get("icao24"):
+            return str(a.get("callsign") or a.get("icao24"))
+        return f"sysid {a['sysid']}" if a.get("sysid") is not None else self.key
 
     def all_samples(self) -> pd.DataFrame:
         rows = list(self.history) + self.approach

@@ -282,7 +282,8 @@ def test_cli_live_session_with_alert(tmp_path, capsys):
     assert rc == 1
     assert "established on KARB/06" in out and "VIOLATED at x=" in out
     texts = [m.text for m in sender.received if m.get_type() == "STATUSTEXT"]
-    assert texts and all(t.startswith("specmon:") for t in texts) and any("violated" in t for t in texts)
+    assert texts and all(t.startswith("specmon:") for t in texts)
+    assert any(t.startswith("specmon: phi3 vertical speed violated x=") for t in texts)
     import json
 
     doc = json.loads(report.read_text())

@@ -192,7 +192,7 @@ def status_table(session):
     from ..live import SATISFIED, VIOLATED
     from ..report.common import display_id
 
-    table = Table(title="approaches in progress", expand=False)
+    table = Table(title="approaches in progress", expand=False, min_width=72)
     for col in ("aircraft", "runway", "x m", "h m", "verdicts", "link"):
         table.add_column(col)
     style = {SATISFIED: "green", VIOLATED: "bold red"}
@@ -299,9 +299,8 @@ def run_mavlink(args, opts) -> int:
 
     def on_violation(e):
         if args.alert:
-            from ..report.common import display_id
-
-            link.send_statustext(f"specmon: {display_id(e.spec_id)} {e.name} violated x={e.x:.0f} h={e.h:.0f}")
+            # STATUSTEXT is 50 ASCII characters: the spec id, not the Greek letter
+            link.send_statustext(f"specmon: {e.spec_id} {e.name} violated x={e.x:.0f} h={e.h:.0f}")
 
     def on_completed(e):
         nonlocal completed
