@@ -93,6 +93,9 @@ def until_robustness(phi: np.ndarray, psi: np.ndarray) -> float:
 
 def until_interval(phi: np.ndarray, psi: np.ndarray) -> tuple[float, float, float]:
     """(known-sample value, lower, upper) of ρ(φ U ψ) with NaN meaning unknown."""
+    if len(phi) and not (np.isnan(phi.min()) or np.isnan(psi.min())):  # min is NaN iff one is: one pass
+        r = until_robustness(phi, psi)
+        return r, r, r
     phi_nan, psi_nan = np.isnan(phi), np.isnan(psi)
     if not (phi_nan.any() or psi_nan.any()):
         r = until_robustness(phi, psi)
@@ -230,7 +233,8 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
             psi = np.full(n, np.nan)
         else:  # even when the signal is only approximate (unavailable), it still ends the window
             psi = np.asarray(f.upper.bind(values)(cols), dtype=float) - cols[f.signal]
-            psi = np.broadcast_to(psi, (n,)).astype(float)
+            if psi.shape != (n,):
+                psi = np.broadcast_to(psi, (n,)).astype(float)
 
     gap_rows = np.flatnonzero(window.unknown_after) + 1
 
@@ -267,9 +271,9 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
     if spec.formula is not None:
         f = spec.formula
         conj, nconj = np.full(n, np.inf), np.full(n, np.inf)
-        for cid in f.conjuncts:
-            conj = np.minimum(conj, per_spec[cid])  # NaN propagates: unknown stays unknown
-            nconj = np.minimum(nconj, norms[cid])
+        for cid in f.conjuncts:  # in place (no temporaries); NaN propagates: unknown stays unknown
+            np.minimum(conj, per_spec[cid], out=conj)
+            np.minimum(nconj, norms[cid], out=nconj)
         if any(spread.get(cid, 0.0) for cid in f.conjuncts):
             conj_lo, conj_hi = np.full(n, np.inf), np.full(n, np.inf)
             for cid in f.conjuncts:
@@ -326,13 +330,14 @@ def _judge(sid, name, formula, margin, norm, psi, extend, window, t, x, h, signa
             reasons.append("the data end before h ≤ h_f")
         if (spread or psi_spread or bounds is not None) and window.h_uncertainty and not reasons:
             reasons.append(f"the margin is within the altitude datum's uncertainty (±{window.h_uncertainty:.1f} m)")
-    first = None
-    neg = np.flatnonzero(judged < 0)
-    if len(neg):
-        i = int(neg[0])
-        first = {"t": float(t[i]), "x": float(x[i]) if x is not None else None,
-                 "h": float(h[i]) if h is not None else None, "margin": float(judged[i])}
-    intervals = _intervals(judged, t, x)
+    first, intervals = None, []
+    if end and not judged.min() >= 0:  # some sample negative or unknown (NaN): look for violations
+        starts, stops, worst = _negative_runs(judged)
+        intervals = _interval_list(starts, stops, worst, t, x)
+        if len(starts):  # the first violation is where the first run of negative margins starts
+            i = int(starts[0])
+            first = {"t": float(t[i]), "x": float(x[i]) if x is not None else None,
+                     "h": float(h[i]) if h is not None else None, "margin": float(judged[i])}
     worst_norm = None
     if norm is not None and end:
         w = float(np.min(norm[:end], where=np.isfinite(norm[:end]), initial=np.inf))
@@ -352,16 +357,25 @@ def _window_end(psi: np.ndarray | None, n: int) -> tuple[bool, int]:
     return bool(len(done)), (int(done[0]) if len(done) else n)
 
 
-def _intervals(margin: np.ndarray, t: np.ndarray, x: np.ndarray | None) -> list[Interval]:
+def _negative_runs(margin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """First and last index and minimum of each maximal run of negative margins."""
     bad = margin < 0
     if not bad.any():
-        return []
+        empty = np.array([], dtype=int)
+        return empty, empty, np.array([])
     change = np.flatnonzero(bad[1:] != bad[:-1]) + 1  # where a run ends and the next begins
     edges = np.concatenate([[0], change, [len(bad)]])
     first_bad = 0 if bad[0] else 1  # runs alternate: bad, good, bad, ... from the first one
     starts, stops = edges[first_bad:-1:2], edges[first_bad + 1::2] - 1
     worst = np.minimum.reduceat(margin, edges[:-1])[first_bad::2]  # each run's minimum, in one call
+    return starts, stops, worst
+
+
+def _interval_list(starts, stops, worst, t: np.ndarray, x: np.ndarray | None) -> list[Interval]:
     ts, te = t[starts].tolist(), t[stops].tolist()
     xs, xe = (x[starts].tolist(), x[stops].tolist()) if x is not None else ([np.nan] * len(starts),) * 2
-    out = [Interval(*v) for v in zip(ts, te, xs, xe, worst.tolist())]
-    return out
+    return [Interval(*v) for v in zip(ts, te, xs, xe, worst.tolist())]
+
+
+def _intervals(margin: np.ndarray, t: np.ndarray, x: np.ndarray | None) -> list[Interval]:
+    return _interval_list(*_negative_runs(margin), t, x)
