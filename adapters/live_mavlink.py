@@ -133,7 +133,9 @@ class SystemState:
     """What one system last said that a position sample carries along."""
 
     has_gpi: bool = False
-    attitude: tuple | None = None  # (t, phi, theta, psi, p, q, r) deg, deg/s
+    attitude: tuple | None = None  # (t, phi, theta, psi, p, q, r) deg, deg/s: the latest
+    previous_attitude: tuple | None = None
+    waiting: list = field(default_factory=list)  # positions waiting for the next ATTITUDE
     airspeed: tuple | None = None  # (t, m/s)
     climb: tuple | None = None  # (t, m/s) VFR_HUD climb, for GPS_RAW_INT positions
     heartbeat: dict = field(default_factory=dict)
@@ -162,14 +164,38 @@ def position_sample(msg, t: float, state: SystemState) -> dict | None:
         vned = (gs * math.cos(r), gs * math.sin(r), -climb)
     else:
         return None
-    if state.attitude and t - state.attitude[0] <= ATTITUDE_MAX_AGE_S:
-        _, phi, theta, psi, p, q, r = state.attitude
-        sample.update({S.PHI: phi, S.THETA: theta, S.PSI: psi, S.P: p, S.Q: q, S.R: r})
-        u, v, w = _logs.body_velocity(phi, theta, psi, *vned)
-        sample.update({S.BODY_U: float(u), S.BODY_V: float(v), S.BODY_W: float(w)})
     if state.airspeed and t - state.airspeed[0] <= AIR_DATA_MAX_AGE_S:
         sample[S.AIRSPEED] = state.airspeed[1]
+    sample["_vned"] = vned
     return sample
+
+
+ATTITUDE_KEYS = (S.PHI, S.THETA, S.PSI, S.P, S.Q, S.R)
+
+
+def with_attitude(sample: dict, before: tuple | None, after: tuple | None) -> dict:
+    """The attitude at the sample's time, as the log reader's ``onto`` gives it, and the
+    body-frame velocity from it: linear between the ATTITUDE messages around it (ψ on the
+    circle), held past the ends, unknown farther than ATTITUDE_MAX_AGE_S from both."""
+    t = sample[S.TIME]
+    out = {k: v for k, v in sample.items() if k != "_vned"}
+    near = min(abs(t - a[0]) for a in (before, after) if a is not None)
+    if near > ATTITUDE_MAX_AGE_S:
+        vals = [math.nan] * 6
+    elif before is None or after is None or after[0] == before[0]:
+        vals = list((before or after)[1:])
+    else:
+        frac_t = t - before[0]
+        span = after[0] - before[0]
+        vals = []
+        for i, (a, b) in enumerate(zip(before[1:], after[1:])):
+            if i == 2:  # ψ: the short way round, as numpy's unwrap
+                b = a + ((b - a + 180.0) % 360.0 - 180.0)
+            vals.append(((b - a) / span * frac_t + a) % 360.0 if i == 2 else (b - a) / span * frac_t + a)
+    out.update(dict(zip(ATTITUDE_KEYS, vals)))
+    u, v, w = _logs.body_velocity(vals[0], vals[1], vals[2], *sample["_vned"])
+    out.update({S.BODY_U: float(u), S.BODY_V: float(v), S.BODY_W: float(w)})
+    return out
 
 
 def remember(msg, t: float, state: SystemState) -> None:
@@ -177,6 +203,7 @@ def remember(msg, t: float, state: SystemState) -> None:
     mtype = msg.get_type()
     if mtype == "ATTITUDE":
         d = math.degrees
+        state.previous_attitude = state.attitude
         state.attitude = (t, d(msg.roll), d(msg.pitch), d(msg.yaw) % 360.0,
                           d(msg.rollspeed), d(msg.pitchspeed), d(msg.yawspeed))
     elif mtype == "VFR_HUD":
@@ -328,21 +355,43 @@ class MavlinkLink:
             yield t, msg, self._sequence(msg, buf)
 
     def samples(self, timeout: float = 0.2) -> Iterator[tuple[int, dict] | float | None]:
-        """``(sysid, sample)`` for each position, the receive time of other packets, None idle."""
+        """``(sysid, sample)`` for each position, the receive time of other packets, None idle.
+
+        A system that sends ATTITUDE has each position wait for the next ATTITUDE (a few tens
+        of ms), so that its attitude is interpolated as the log reader interpolates it.
+        """
         for item in self.messages(timeout):
             if item is None:
+                yield from self._expire(time.time())
                 yield None
                 continue
             t, msg, _ = item
             sid = msg.get_srcSystem()
             state = self.systems.setdefault(sid, SystemState())
             remember(msg, t, state)
+            if msg.get_type() == "ATTITUDE":
+                ready = [p for p in state.waiting if p[S.TIME] <= t]
+                state.waiting = [p for p in state.waiting if p[S.TIME] > t]
+                for p in ready:
+                    yield sid, with_attitude(p, state.previous_attitude, state.attitude)
             sample = position_sample(msg, t, state)
             if sample is None:
+                yield from self._expire(t)
                 yield t
                 continue
             self.stats.positions += 1
-            yield sid, sample
+            if state.attitude is None:
+                sample.pop("_vned")
+                yield sid, sample
+            else:
+                state.waiting.append(sample)
+                yield from self._expire(t)
+
+    def _expire(self, now: float):
+        """Positions that waited longer than an attitude may be away: the latest one holds."""
+        for sid, state in self.systems.items():
+            while state.waiting and now - state.waiting[0][S.TIME] > ATTITUDE_MAX_AGE_S:
+                yield sid, with_attitude(state.waiting.pop(0), state.attitude, None)
 
     def send_statustext(self, text: str, severity: int = 4) -> None:
         """STATUSTEXT to the ground station (severity 4 = MAV_SEVERITY_WARNING)."""

@@ -410,10 +410,13 @@ class LiveSession:
     def frame_sample(self, sample: dict, rw: Runway) -> dict:
         """The runway-frame sample the monitor sees, as :meth:`Trace.in_frame` computes it."""
         x, y, h = self._frame(sample, rw)
-        gs, trk = _num(sample.get(S.GROUNDSPEED)), _num(sample.get(S.TRACK))
-        climb = _num(sample.get(S.VERTICAL_RATE))
-        u, v, w = (float(a) for a in frame.ground_velocity(gs, trk, climb, rw))
-        if self.config.wind is not None:
+        if S.BODY_U in sample:  # the paper's u, v, w: body frame, where the attitude is known
+            u, v, w = _num(sample[S.BODY_U]), _num(sample.get(S.BODY_V)), _num(sample.get(S.BODY_W))
+        else:
+            gs, trk = _num(sample.get(S.GROUNDSPEED)), _num(sample.get(S.TRACK))
+            climb = _num(sample.get(S.VERTICAL_RATE))
+            u, v, w = (float(a) for a in frame.ground_velocity(gs, trk, climb, rw))
+        if self.config.wind is not None and S.BODY_U not in sample:
             wdir, wspd = self.config.wind
             u += wspd * math.cos(math.radians(wdir - rw.heading_deg))
         out = {k: val for k, val in sample.items() if k not in GEODETIC or k == S.TIME}

@@ -44,7 +44,7 @@ def _mav(sysid: int = 1):
 
 def synthetic_approach(runway, vso: float = 24.7, rate_hz: float = 5.0, x0: float = 600.0,
                        x_end: float = -150.0, dy=lambda x: 0.0, dh=lambda x: 0.0, dw=lambda x: 0.0,
-                       sysid: int = 1, seq_start: int = 0) -> list[bytes]:
+                       sysid: int = 1, seq_start: int = 0, attitude: bool = False) -> list[bytes]:
     """A steady 3° approach to ``runway`` as MAVLink 2 packets (HEARTBEAT 1 Hz, GLOBAL_POSITION_INT)."""
     from specmon.runways import destination
 
@@ -66,6 +66,14 @@ def synthetic_approach(runway, vso: float = 24.7, rate_hz: float = 5.0, x0: floa
         vn, ve = u * math.cos(hdg), u * math.sin(hdg)
         if i % int(rate_hz) == 0:
             packets.append(_packed(m, m.heartbeat_encode(1, 3, 193, 0, 4)))
+        if attitude:  # ATTITUDE at twice the position rate, between the positions
+            for half in (0.0, 0.5):
+                ta = t + half / rate_hz
+                roll = math.radians(5.0 * math.sin(0.7 * ta))
+                pitch = math.radians(-1.0 + 0.5 * math.sin(0.3 * ta))
+                yaw = math.radians(((runway.heading_deg + 2.0 * math.sin(0.2 * ta) + 180.0) % 360.0) - 180.0)
+                packets.append(_packed(m, m.attitude_encode(int(ta * 1000) + 100_000, roll, pitch, yaw,
+                                                            0.01, 0.0, 0.0)))
         packets.append(_packed(m, m.global_position_int_encode(
             int(t * 1000) + 100_000, int(round(lat * 1e7)), int(round(lon * 1e7)),
             int(round((runway.elevation_m + h) * 1000)), int(round(h * 1000)),

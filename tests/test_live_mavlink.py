@@ -149,6 +149,18 @@ def test_clean_approach_satisfied_and_equal_to_offline(tmp_path):
     assert record.stat().st_size == sum(8 + len(p) for p in pkts)
 
 
+def test_attitude_gives_body_velocities_as_the_log_reader(tmp_path):
+    pkts = synthetic_approach(KARB, attitude=True)
+    events, link, record, _ = drive(pkts, tmp_path, pace_s=PACE / 2)
+    assert link.stats.by_type["ATTITUDE"] > 100
+    online = assert_same_as_offline(events, record)
+    trace = mavlink_log.read(str(record))[0]
+    assert trace.has("body_u")  # the offline reader judged body-frame u, v, w: so did the live one
+    kept = completed(events).samples
+    assert kept["body_u"].notna().mean() > 0.95 and kept["phi"].abs().max() > 3.0
+    assert all(v.status == "satisfied" for v in online[:6])
+
+
 def test_violation_found_live_and_offline(tmp_path):
     pkts = synthetic_approach(KARB, dw=SINK)
     events, link, record, _ = drive(pkts, tmp_path)
