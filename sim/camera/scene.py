@@ -151,12 +151,14 @@ class RunwayScene:
         # fade into the terrain over the outer 8 m of the grass strip
         dist_out = np.minimum(np.minimum(n - n0, (n0 + rows * res) - n), np.minimum(e - e0, (e0 + cols * res) - e))
         alpha = np.clip(dist_out / 8.0, 0.0, 1.0).astype(np.float32)
-        level = np.dstack([grey, alpha])
+        level = np.dstack([grey, alpha * 255.0])
         pyramid = [level]
         for _ in range(1, self.mip_levels):
             level = cv2.pyrDown(level)
             pyramid.append(level)
-        return pyramid
+        # 8-bit texels: warpPerspective's fixed-point path on uint8 is several times faster
+        # than on float32 (and the image is 8-bit in the end anyway)
+        return [np.clip(lv + 0.5, 0, 255).astype(np.uint8) for lv in pyramid]
 
     @cached_property
     def terrain_pyramid(self) -> list[np.ndarray]:
@@ -172,15 +174,18 @@ class RunwayScene:
         for _ in range(1, self.mip_levels):
             level = cv2.resize(level, (level.shape[1] // 2, level.shape[0] // 2), interpolation=cv2.INTER_AREA)
             pyramid.append(level)
-        return pyramid
+        return [np.clip(lv + 0.5, 0, 255).astype(np.uint8) for lv in pyramid]
 
     # ---- rendering ------------------------------------------------------------------
-    def _rays(self, camera: Camera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        key = camera.intrinsics
+    def _rays(self, camera: Camera, step: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Normalised image coordinates of pixel centres; with ``step`` > 1, of the centres of
+        the pixels of the image shrunk by ``step`` (as cv2.resize places them)."""
+        key = (camera.intrinsics, step)
         if key not in self._grid_cache:
             k = camera.intrinsics
-            u = (np.arange(k.width, dtype=np.float32) - k.cx) / k.f
-            v = (np.arange(k.height, dtype=np.float32) - k.cy) / k.f
+            off = (step - 1) / 2.0
+            u = (np.arange(k.width // step, dtype=np.float32) * step + off - k.cx) / k.f
+            v = (np.arange(k.height // step, dtype=np.float32) * step + off - k.cy) / k.f
             uu, vv = np.meshgrid(u, v)
             self._grid_cache[key] = (uu, vv, np.sqrt(uu * uu + vv * vv + 1.0))
         return self._grid_cache[key]
@@ -219,20 +224,26 @@ class RunwayScene:
         t_runway = np.array([[0.0, rres, n0 + off], [rres, 0.0, e0 + off], [0, 0, 1]])
         rw = cv2.warpPerspective(self.runway_pyramid[lr], hg @ t_runway, size, flags=flags,
                                  borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
-        alpha = rw[..., 1]
-        ground = terrain + alpha * (rw[..., 0] - terrain)
+        alpha = rw[..., 1].astype(np.float32) * np.float32(1.0 / 255.0)
+        terrain = terrain.astype(np.float32)
+        ground = terrain + alpha * (rw[..., 0].astype(np.float32) - terrain)
 
-        uu, vv, norm = self._rays(camera)
-        down = (r_wc[2, 0] * uu + r_wc[2, 1] * vv + r_wc[2, 2]).astype(np.float32)
-        is_ground = down > 1e-6
-        slant = np.where(is_ground, h_cam * norm / np.maximum(down, 1e-6), np.float32(1e9))
-        extinction = np.float32(3.912 / max(d.visibility_m, 1.0))
-        fade = 1.0 - np.exp(-extinction * slant)
-        ground = ground + fade * (HAZE - ground)
+        # haze and sky are smooth: computed on a 4x coarser grid and interpolated; only the
+        # ground/sky boundary is decided per pixel (numpy over 640x480 floats was half the cost)
+        uu, vv, norm = self._rays(camera, 4)
+        down = r_wc[2, 0] * uu + r_wc[2, 1] * vv + r_wc[2, 2]
+        slant = h_cam * norm / np.maximum(down, 1e-6)
+        extinction = 3.912 / max(d.visibility_m, 1.0)
+        fade = np.where(down > 1e-6, 1.0 - np.exp(-extinction * slant), 1.0)
         sin_el = np.clip(-down / norm, 0.0, 1.0)
         sky_fog = 1.0 - math.exp(-3.912 * 3000.0 / max(d.visibility_m, 1.0))
         sky = HAZE + (ZENITH - HAZE) * np.sqrt(sin_el) * (1.0 - sky_fog)
-        img = np.where(is_ground, ground, sky).astype(np.float32)
+        fade = cv2.resize(fade.astype(np.float32), size, interpolation=cv2.INTER_LINEAR)
+        sky = cv2.resize(sky.astype(np.float32), size, interpolation=cv2.INTER_LINEAR)
+        uf, vf, _ = self._rays(camera, 1)
+        is_ground = (r_wc[2, 0] * uf + r_wc[2, 1] * vf + r_wc[2, 2]) > 1e-6
+        fade = np.where(is_ground, fade, np.float32(1.0))
+        img = ground + fade * (sky - ground)
 
         img = cv2.GaussianBlur(img, (0, 0), 0.5)  # optics: a camera never images a perfect step
         if d.blur_px > 0:
@@ -240,6 +251,7 @@ class RunwayScene:
         if d.contrast != 1.0 or d.brightness != 0.0:
             img = (img - 128.0) * d.contrast + 128.0 + d.brightness
         if d.glare > 0:
+            uu, vv, _ = self._rays(camera, 1)
             gx, gy = d.glare_xy[0] * k.width, d.glare_xy[1] * k.height
             r2 = ((uu * k.f + k.cx - gx) ** 2 + (vv * k.f + k.cy - gy) ** 2) / (d.glare_radius * k.width) ** 2
             img = img + d.glare * (np.exp(-0.5 * r2) + 1.0 / 3.0)

@@ -54,19 +54,23 @@ class VisionEstimator:
         self.tracker = LandmarkTracker(config.tracker)
         self.reset()
 
-    def reset(self, x_hint: float | None = None) -> None:
-        """``x_hint``: the distance to the threshold at engagement (from the instruments)."""
+    def reset(self, x_hint: float | None = None, prior: Pose | None = None) -> None:
+        """``x_hint``: the distance to the threshold at engagement, ``prior`` the pose then
+        (from the instruments that hand over to vision); the first frames are gated against it."""
+        if prior is not None and x_hint is None:
+            x_hint = prior.x
         start = 0 if x_hint is None else max(0, self.stack.nearest(x_hint) - 1)
         self.best = start
         self.h_ground: np.ndarray | None = None
-        self.prior: Pose | None = None
+        self.prior: Pose | None = prior
         self.lost = 0
         self.tracker.reset()
 
     def _fail(self, t: float, reason: str) -> Estimate:
         self.lost += 1
         if self.lost >= self.cfg.lost_frames_cold:
-            self.h_ground, self.prior = None, None
+            # drop the warm start, keep the last good pose: it still gates (more loosely) what comes next
+            self.h_ground = None
             self.tracker.reset()
         return Estimate(t, False, None, 0.0, reason, self.best)
 
@@ -100,7 +104,10 @@ class VisionEstimator:
         pose = solve_pose(self.camera, world, pixels, self.cfg.pose, self.prior)
         if pose is None or not _plausible(pose):
             return self._fail(t, "no plausible pose")
-        if self.prior is not None and _jumped(pose, self.prior, self.cfg):  # vision pose vs the last one
+        expected = self.prior
+        if expected is not None and x_hint is not None and math.isfinite(x_hint):
+            expected = expected.with_(x=x_hint)
+        if expected is not None and _jumped(pose, expected, self.cfg, min(1.0 + 0.25 * self.lost, 3.0)):
             return self._fail(t, "pose jump")
         vision_pose = pose
         if h_baro is not None and math.isfinite(h_baro):
@@ -118,12 +125,14 @@ class VisionEstimator:
                         int(replaced.sum()), reg.inliers, vision_pose)
 
 
-def _jumped(p: Pose, prior: Pose, cfg: EstimatorConfig) -> bool:
+def _jumped(p: Pose, prior: Pose, cfg: EstimatorConfig, widen: float = 1.0) -> bool:
+    """Whether ``p`` is further from the expected pose than the aircraft can move (the
+    bounds widen with the number of frames since the last good one)."""
     d = max(abs(prior.x), 1.0)
-    return (abs(p.x - prior.x) > cfg.jump_x[0] + cfg.jump_x[1] * d
-            or abs(p.y - prior.y) > cfg.jump_yh[0] + cfg.jump_yh[1] * d
-            or abs(p.h - prior.h) > cfg.jump_yh[0] + cfg.jump_yh[1] * d
-            or max(abs(p.phi - prior.phi), abs(p.theta - prior.theta), abs(p.psi - prior.psi)) > cfg.jump_deg)
+    return (abs(p.x - prior.x) > widen * (cfg.jump_x[0] + cfg.jump_x[1] * d)
+            or abs(p.y - prior.y) > widen * (cfg.jump_yh[0] + cfg.jump_yh[1] * d)
+            or abs(p.h - prior.h) > widen * (cfg.jump_yh[0] + cfg.jump_yh[1] * d)
+            or max(abs(p.phi - prior.phi), abs(p.theta - prior.theta), abs(p.psi - prior.psi)) > widen * cfg.jump_deg)
 
 
 def _plausible(p: Pose) -> bool:

@@ -111,7 +111,7 @@ class VisionStateSource:
             if truth.x > cfg.engage_x_m:
                 return truth.with_(extra={"mode": "instruments"})
             self.engaged = True
-            self.estimator.reset(x_hint=truth.x)
+            self.estimator.reset(x_hint=truth.x, prior=Pose.from_state(truth))
             self.last, self.last_t, self.last_good_t = Pose.from_state(truth), t, t
             self.next_frame_t = t
         frame = False
