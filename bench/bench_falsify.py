@@ -40,14 +40,14 @@ LEVELS = 5
 def single_run_cost() -> None:
     print("single-run cost (ground truth, paper scenario, in process):")
     evaluate(RunRequest(0, {}))  # imports, model files in the page cache
-    for label, params, early in (("nominal, to h_f", {}, False), ("dh = -40 m, early stop", {"dh": -40.0}, True),
-                                 ("dh = -40 m, to h_f", {"dh": -40.0}, False)):
+    for label, params, early in (("nominal, to h_f", {}, False), ("dy = 40, dh = -40 m, early stop", {"dy": 40.0, "dh": -40.0}, True),
+                                 ("dy = 40, dh = -40 m, to h_f", {"dy": 40.0, "dh": -40.0}, False)):
         t = []
         for _ in range(3):
             t0 = time.perf_counter()
             r = evaluate(RunRequest(0, params, early_stop=early)).record
             t.append(time.perf_counter() - t0)
-        print(f"  {label:26s} {min(t):.3f} s wall, {r.sim_s:.1f} s simulated, stop {r.stop_reason}")
+        print(f"  {label:32s} {min(t):.3f} s wall, {r.sim_s:.1f} s simulated, stop {r.stop_reason}")
 
 
 def search_campaign(method: str, seed: int, budget: int):
@@ -58,8 +58,9 @@ def search_campaign(method: str, seed: int, budget: int):
 
 def runs_to_first(method: str, seed: int, budget: int, executor) -> int:
     with tempfile.TemporaryDirectory() as tmp:
-        # chunk 1: a trial is judged on the runs it needed, none flown past the first hit
-        result = run_campaign(search_campaign(method, seed, budget), tmp, executor, chunk=1, keep_traces=False)
+        # runs are counted in the campaign's order (first_falsifying), so the second run of a
+        # pair flown in parallel past the first hit does not count
+        result = run_campaign(search_campaign(method, seed, budget), tmp, executor, chunk=2, keep_traces=False)
     return result.first_falsifying or budget + 1
 
 
@@ -93,7 +94,7 @@ def _median(xs: list[int], budget: int) -> str:
     return f"> {budget}" if m > budget else f"{m:g}"
 
 
-def search(trials: int, budget: int) -> None:
+def search(trials: int, budget: int, taliro_trials: int) -> None:
     print(f"\nruns to the first counterexample, {trials} trials (seeds 0..{trials - 1}), budget {budget}, "
           f"noise on y ±{NOISE['noise.y']:g} m, {LEVELS} levels of {NOISE['noise_hold']:g} s:")
     ex = LocalExecutor(2)
@@ -109,12 +110,12 @@ def search(trials: int, budget: int) -> None:
         ex.close()
     for name in ("uniform", "annealing"):
         t0 = time.perf_counter()
-        counts = [taliro_runs_to_first(name, s, budget) for s in range(trials)]
+        counts = [taliro_runs_to_first(name, s, budget) for s in range(taliro_trials)]
         if counts[0] is None:
             print("  PSY-TaLiRo not installed (pip install psy-taliro)")
             break
         rows[f"taliro-{name}"] = counts
-        print(f"  PSY-TaLiRo {name:9s} median {_median(counts, budget):>6s}   per trial {counts}  "
+        print(f"  PSY-TaLiRo {name:9s} ({len(counts)} trials) median {_median(counts, budget):>6s}   per trial {counts}  "
               f"({time.perf_counter() - t0:.0f} s, one process)", flush=True)
     base = statistics.median(rows["uniform"])
     for method in ("nelder-mead", "annealing", "cma"):
@@ -165,11 +166,12 @@ def main(argv=None) -> int:
     ap.add_argument("--trials", type=int, default=9)
     ap.add_argument("--budget", type=int, default=150)
     ap.add_argument("--runs", type=int, default=40)
+    ap.add_argument("--taliro-trials", type=int, default=5, help="PSY-TaLiRo runs in one process: fewer trials")
     args = ap.parse_args(argv)
     if args.part in ("all", "cost"):
         single_run_cost()
     if args.part in ("all", "search"):
-        search(args.trials, args.budget)
+        search(args.trials, args.budget, args.taliro_trials)
     if args.part in ("all", "scale"):
         scale(args.runs)
     return 0

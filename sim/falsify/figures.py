@@ -98,3 +98,34 @@ def satisfaction_figure(records: Sequence[RunRecord], path: str | Path, px: str 
     path = Path(path)
     fig.savefig(path)
     return path
+
+
+def robustness_figure(records: Sequence[RunRecord], path: str | Path, px: str = "dy", py: str = "dh",
+                      title: str = "") -> Path:
+    """The objective (worst normalised margin) over the grid: how far each run is from failing."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.colors import TwoSlopeNorm
+    from matplotlib.figure import Figure
+
+    xs = sorted({r.params[px] for r in records})
+    ys = sorted({r.params[py] for r in records})
+    z = np.full((len(ys), len(xs)), np.nan)
+    for r in records:
+        z[ys.index(r.params[py]), xs.index(r.params[px])] = r.objective
+    fig = Figure(figsize=(6.4, 5.2), dpi=90)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    lo, hi = float(np.nanmin(z)), float(np.nanmax(z))
+    norm = TwoSlopeNorm(vcenter=0.0, vmin=min(lo, -1e-3), vmax=max(hi, 1e-3))
+    dx = (xs[1] - xs[0]) / 2 if len(xs) > 1 else 0.5
+    dyy = (ys[1] - ys[0]) / 2 if len(ys) > 1 else 0.5
+    im = ax.imshow(z, origin="lower", cmap="RdYlGn", norm=norm, aspect="auto",
+                   extent=(xs[0] - dx, xs[-1] + dx, ys[0] - dyy, ys[-1] + dyy))
+    fig.colorbar(im, ax=ax, label="worst normalised margin of Φ1..Φ5 (< 0: violated)")
+    ax.set_xlabel(f"{px} (m)")
+    ax.set_ylabel(f"{py} (m)")
+    ax.set_title(title or f"robustness over {px}, {py} (min {lo:.3g}, max {hi:.3g})", fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path)
+    return path

@@ -112,7 +112,9 @@ def write_campaign_html(result: CampaignResult, path: str | Path, figures: Seque
     if result.sweep:
         sections.append(("Tolerable levels, one parameter at a time", sweep_table(result, paper_sweep)))
     if region is not None:
-        rows = [(k, f"[{a:g}, {b:g}]", _fmt(list(result.campaign.paper_region.get(k, ())))) for k, (a, b) in region.items()]
+        paper = result.campaign.paper_region
+        rows = [(k, f"[{a:g}, {b:g}]", f"[{paper[k][0]:g}, {paper[k][1]:g}]" if k in paper else "—")
+                for k, (a, b) in region.items()]
         sections.append(("Acceptable region", _table(rows, ("parameter", "here", "the paper's"))))
     for fig in figures:
         data = base64.b64encode(Path(fig).read_bytes()).decode()

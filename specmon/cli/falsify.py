@@ -207,7 +207,7 @@ def run(args) -> int:
 def report(result, out: Path, args) -> None:
     from sim.falsify.diagnose import diagnose, spread
     from sim.falsify.evaluate import RunRequest, request_of_file
-    from sim.falsify.figures import acceptable_region, satisfaction_figure
+    from sim.falsify.figures import acceptable_region, robustness_figure, satisfaction_figure
     from sim.falsify.report import write_campaign_html
 
     c = result.campaign
@@ -237,6 +237,8 @@ def report(result, out: Path, args) -> None:
         fig = satisfaction_figure(result.records, out / "satisfaction.png", title=f"{c.name}: satisfaction over dy, dh",
                                   paper_region=c.paper_region)
         figures.append(fig)
+        figures.append(robustness_figure(result.records, out / "robustness.png",
+                                         title=f"{c.name}: worst normalised margin over dy, dh"))
         region = acceptable_region(result.records)
         if region:
             paper = c.paper_region
