@@ -64,6 +64,7 @@ class LiveConfig:
     history_s: float = 180.0  # samples kept before establishment (for the offline report)
     after_s: float = 60.0  # samples kept after h ≤ h_f (touchdown, roll-out: the datum)
     max_samples: int = 20_000  # per aircraft; beyond, the approach is closed (memory bound)
+    h_uncertainty_m: float = 0.0  # ± m of h from the datum, widening h's margins as offline does
 
 
 # --- events --------------------------------------------------------------------------------
@@ -120,9 +121,11 @@ class Completed(Event):
 
 
 # --- the monitor protocol -------------------------------------------------------------------
-def default_monitor_factory(spec: Spec, values: dict, unavailable: dict):
+def default_monitor_factory(spec: Spec, values: dict, unavailable: dict, h_uncertainty: float = 0.0):
     from .online import OnlineMonitor  # the online monitor, equal to the offline one at the end
 
+    if h_uncertainty:
+        return OnlineMonitor(spec, values, unavailable, h_uncertainty=h_uncertainty)
     return OnlineMonitor(spec, values, unavailable)
 
 
@@ -249,6 +252,12 @@ class LiveSession:
             self._centre = (float(np.mean([r.lat for r in self._runways])),
                             float(np.mean([r.lon for r in self._runways])))
 
+    def _new_monitor(self):
+        cfg = self.config
+        if cfg.h_uncertainty_m:
+            return self.monitor_factory(cfg.spec, dict(cfg.values), dict(cfg.unavailable), cfg.h_uncertainty_m)
+        return self.monitor_factory(cfg.spec, dict(cfg.values), dict(cfg.unavailable))
+
     def set_runways(self, runways: list[Runway]) -> None:
         """The candidate runways (automatic detection: those near the vehicle)."""
         if self.config.runway is not None:
@@ -358,8 +367,7 @@ class LiveSession:
         if not found:
             return None
         found.sort(key=lambda f: f[0])
-        tr.candidates = [Candidate(rw, self.monitor_factory(self.config.spec, dict(self.config.values),
-                                                            dict(self.config.unavailable)))
+        tr.candidates = [Candidate(rw, self._new_monitor())
                          for _, rw, _, _ in found]
         tr.lead = tr.candidates[0]
         tr.phase = "established"
@@ -436,8 +444,7 @@ class LiveSession:
         if len(tr.candidates) < len(self._runways) and t - tr.established_t < PARALLEL_GATE_S:
             # a parallel runway's gate may come a few samples later (its threshold is higher)
             for _, rw, _, _ in self._gated(sample, exclude={c.runway.name for c in tr.candidates}):
-                tr.candidates.append(Candidate(rw, self.monitor_factory(
-                    self.config.spec, dict(self.config.values), dict(self.config.unavailable))))
+                tr.candidates.append(Candidate(rw, self._new_monitor()))
         trk = _num(sample.get(S.TRACK))
         for c in tr.candidates:
             fs = self.frame_sample(sample, c.runway)

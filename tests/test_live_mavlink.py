@@ -248,6 +248,51 @@ def test_tcp_link_with_the_server_restarting(tmp_path):
         assert online[0].status == "unknown"
 
 
+def test_serial_link_through_a_pseudo_terminal(tmp_path):
+    """serial:DEVICE:BAUD — pymavlink's serial port (it needs pyserial) on a pty, garbage included."""
+    import threading
+
+    master, slave = os.openpty()
+    device = os.ttyname(slave)
+    pkts = synthetic_approach(KARB)
+    record = tmp_path / "serial.tlog"
+    link = MavlinkLink(f"serial:{device}:57600", record=record)
+    session = LiveSession(config())
+    done = threading.Event()
+
+    def send():
+        try:
+            for i, p in enumerate(pkts):
+                os.write(master, p + (b"\x00\xfe\x13garbage" if i % 30 == 5 else b""))
+                time.sleep(PACE)
+        finally:
+            done.set()
+
+    th = threading.Thread(target=send, daemon=True)
+    th.start()
+    events, idle, deadline = [], None, time.monotonic() + 30
+    try:
+        for item in link.samples(timeout=0.05):
+            if isinstance(item, tuple):
+                events += session.add("sysid 1", item[1], {"sysid": 1})
+                idle = None
+            elif done.is_set():
+                idle = idle or time.monotonic()
+                if time.monotonic() - idle > 0.3:
+                    break
+            events += session.tick(time.time())
+            assert time.monotonic() < deadline
+        events += session.close()
+    finally:
+        th.join(5)
+        link.close()
+        os.close(master)
+        os.close(slave)
+    assert link.stats.packets == len(pkts) and link.stats.bad_data > 0
+    online = assert_same_as_offline(events, record)
+    assert online[0].status == "satisfied"
+
+
 def test_garbage_bytes_counted_and_skipped(tmp_path):
     rnd = random.Random(3)
     pkts = synthetic_approach(KARB)

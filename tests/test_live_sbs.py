@@ -150,7 +150,7 @@ def test_cli_sbs_live_reports_per_approach(tmp_path, capsys):
     try:
         rc = main(["live", f"sbs://127.0.0.1:{server.port}", "--airport", "LFPG", "--qnh", str(QNH),
                    "--vso", f"{VSO}m/s", "--out-dir", str(tmp_path / "reports"), "--record", str(tmp_path / "feed.sbs"),
-                   "--plain", "--duration", "6", "--vanish-after", "30"])
+                   "--plain", "--duration", "3.5", "--vanish-after", "30"])
     finally:
         server.stop()
     out = capsys.readouterr().out

@@ -363,6 +363,8 @@ def run_sbs(args, opts) -> int:
 
     if opts.runway is None and not args.airport:
         raise InputError("an SBS feed needs --airport ICAO (or --runway AIRPORT/IDENT)", args.source)
+    if args.alert:
+        raise InputError("--alert sends MAVLink STATUSTEXT: it needs a MAVLink link, not an SBS feed", "--alert")
     cfg = live_config(args, opts, alt_datum="pressure")
     feed = SbsFeed(args.source)
     assembler = SampleAssembler(forget_after_s=max(args.vanish_after * 2, 120.0))
