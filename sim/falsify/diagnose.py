@@ -147,6 +147,12 @@ def diagnose(trace, record: RunRecord, request: RunRequest, budgets=None,
     evidence.append(f"counterfactual (same parameters, ground truth in the loop): {request.objective} {cf_status}"
                     + (f" ({', '.join(cf_specs)} violated)" if cf_specs else "")
                     + f", objective {counterfactual.objective:.3g}, stop {counterfactual.stop_reason}")
+    monitor = perception_monitor_verdicts(trace)
+    if monitor:
+        bad = [f"{m['state']} (first at t = {m['first_violation']['t']:.2f} s, {m['time_outside_s']:.2f} s outside)"
+               for m in monitor if m["status"] == "violated" and m.get("first_violation")]
+        evidence.append("perception monitor over the whole window (sim.vision.diagnostics): "
+                        + (f"outside its budget: {', '.join(bad)}" if bad else "every state within its budget"))
     within = False
     if cf_status == "satisfied":
         cause = "perception"
@@ -161,6 +167,15 @@ def diagnose(trace, record: RunRecord, request: RunRequest, budgets=None,
                      {"statuses": counterfactual.statuses, "objective": counterfactual.objective,
                       "stop_reason": counterfactual.stop_reason, "first_violation": counterfactual.first_violation},
                      evidence, within)
+
+
+def perception_monitor_verdicts(trace) -> list[dict]:
+    """The vision engineer's perception monitor (``always |est − true| ≤ budget`` on the window), when present."""
+    try:
+        from ..vision.diagnostics import perception_monitor
+    except ImportError:
+        return []
+    return [v.to_dict() for v in perception_monitor(trace.data)]
 
 
 def spread(diagnoses: list[Diagnosis]) -> dict[str, int]:
