@@ -168,7 +168,7 @@ class MavlinkSender(threading.Thread):
                     self._listen(conn)
                     time.sleep(self.pace_s)
                 elif item[0] == "sleep":
-                    time.sleep(item[1])
+                    self._halt.wait(item[1])  # a stall that stop() cuts short
                 elif item[0] == "pace":
                     self.pace_s = item[1]
                 elif item[0] == "raw":

@@ -355,3 +355,39 @@ def test_cli_live_session_with_alert(tmp_path, capsys):
     live = flights[0]["approaches"][0]["verdicts"]
     assert [(v["id"], v["status"], v["robustness"]) for v in again] == \
         [(v["id"], v["status"], v["robustness"]) for v in live]
+
+
+def test_ctrl_c_ends_with_the_full_report(tmp_path):
+    """SIGINT to a real `specmon live` process mid-approach: the report of what was recorded."""
+    import signal
+    import subprocess
+    import sys
+
+    port = free_port()
+    pkts = synthetic_approach(KARB, dw=SINK)
+    k = int(len(pkts) * 0.7)  # stopped before the end of the approach
+    sender = MavlinkSender(port, pkts[:k] + [("sleep", 30.0)], pace_s=PACE)
+    record, junit = tmp_path / "rec.tlog", tmp_path / "r.xml"
+    proc = subprocess.Popen([sys.executable, "-c",
+                             "import sys; from specmon.cli import main; sys.exit(main(sys.argv[1:]))",
+                             "live", f"udp:127.0.0.1:{port}", "--runway", "KARB/06", "--vso", "48kt",
+                             "--max-gap", "1", "--record", str(record), "--junit", str(junit), "--plain"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    sender.start()
+    try:
+        end = time.monotonic() + 20
+        while sender.sent < k and time.monotonic() < end:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        sender.stop()
+    assert proc.returncode == 1, out  # Φ3 violated before the interrupt
+    assert "established on KARB/06" in out and "Φ3 vertical speed VIOLATED" in out
+    assert "approach 1: KARB/06" in out  # the offline checker's table of the recording
+    assert "the data end before h ≤ h_f" in out  # judged as an approach that did not finish
+    assert "<testsuite" in junit.read_text()
+    assert record.stat().st_size > 0

@@ -149,7 +149,7 @@ def test_cli_sbs_live_reports_per_approach(tmp_path, capsys):
     server.start()
     try:
         rc = main(["live", f"sbs://127.0.0.1:{server.port}", "--airport", "LFPG", "--qnh", str(QNH),
-                   "--vso", f"{VSO}m/s", "--out-dir", str(tmp_path / "reports"), "--record", str(tmp_path / "feed.sbs"),
+                   "--vso", f"{VSO}m/s", "--out-dir", str(tmp_path / "reports"), "--html", "x", "--record", str(tmp_path / "feed.sbs"),
                    "--plain", "--duration", "3.5", "--vanish-after", "30"])
     finally:
         server.stop()
@@ -158,6 +158,8 @@ def test_cli_sbs_live_reports_per_approach(tmp_path, capsys):
     assert "established on LFPG/" in out and "VIOLATED" in out
     reports = sorted((tmp_path / "reports").glob("*.json"))
     assert len(reports) == 2
+    pages = sorted((tmp_path / "reports").glob("*.html"))
+    assert len(pages) == 2 and all("<svg" in p.read_text() or "<img" in p.read_text() for p in pages)
     for r in reports:
         doc = json.loads(r.read_text())
         assert doc["flights"][0]["approaches"][0]["runway"]["name"].startswith("LFPG/")

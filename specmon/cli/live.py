@@ -237,6 +237,32 @@ def judge_completed(done, trace, opts, args, results: list, output: Output, inde
             write_html(result, out / f"{stem}.html", opts.spec)
 
 
+def judge_recording(record: str, args, opts, results: list, output: Output) -> None:
+    from adapters import mavlink_log
+
+    from ..check import check_trace
+    from ..report.terminal import render_flight
+    from ..result import FlightResult
+
+    try:
+        traces = mavlink_log.read(record, dialect=args.dialect)
+    except InputError as exc:
+        output.line(f"recording: {exc.one_line()}")
+        return
+    for trace in traces:
+        if args.sysid is not None and trace.aircraft.get("sysid") != args.sysid:
+            continue
+        try:
+            result = check_trace(trace, opts)
+        except InputError as exc:
+            result = FlightResult(record, trace.label, "tlog", dict(trace.aircraft), error=exc.one_line())
+        results.append(result)
+        if result.error:
+            output.line(f"recording: {result.error}")
+        elif not args.quiet:
+            render_flight(result, output.console)
+
+
 def _safe(text: str) -> str:
     return "".join(c if c.isalnum() or c in "-_" else "_" for c in text)[:40] or "aircraft"
 
@@ -348,6 +374,10 @@ def run_mavlink(args, opts) -> int:
         finally:
             output.stop()
             link.close()
+    if not completed and record and link.stats.positions:
+        # nothing was established live (no runway near, or stopped early): the offline checker
+        # still reports on everything the link said
+        judge_recording(record, args, opts, results, output)
     st = link.stats
     output.line(f"link: {st.packets} packets ({st.positions} positions), {st.bad_data} malformed skipped, "
                 f"{st.lost} lost, {st.duplicates} duplicated, {st.reordered} reordered, {st.restarts} sender restarts"
