@@ -8,10 +8,17 @@ prints.  Per aircraft it keeps:
 
 * the samples received (a bounded history before the approach, then the whole approach),
   which become the :class:`~specmon.trace.Trace` the offline checker judges at the end;
-* one online monitor, started when the aircraft establishes: the same gate as the offline
-  window (aligned with a runway's extended centreline, :mod:`specmon.approach`'s cone, and
-  below the gate height), fed the same cleaned samples in the runway frame, with a gap
-  marked where the offline window would mark one; so its final answer is the offline one.
+* one online monitor per candidate runway (parallel runways: the closest fit wins, as
+  offline), started when the aircraft establishes: the same gate as the offline window
+  (aligned with a runway's extended centreline, :mod:`specmon.approach`'s cone, and below the
+  gate height), fed the same samples in the runway frame, cleaned as
+  :func:`specmon.quality.clean` cleans them (repeated or earlier times, stale positions, and
+  spikes -- one sample late, once the next one is known), with a gap marked where the
+  offline window marks one, and ending where it ends (h ≤ h_f; the last aligned sample; the
+  lowest point of a go-around -- samples wait until that is known, which on a steady descent
+  is at once); so its final answer is the offline checker's on the same samples (the tests
+  hold it so on every real flight in ../shared/flights/opensky and on MAVLink links with
+  faults).
 
 Staleness: a link silent for ``stale_after_s`` shows as stale; silent for longer than the
 maximum gap, the monitor is told (``mark_gap``), so a verdict is never kept as satisfied
