@@ -65,6 +65,8 @@ class Expression:
         except SyntaxError as exc:
             raise InputError(f"cannot parse expression {text!r}: {exc.msg}", where) from None
         self._check(self.tree)
+        self._names: frozenset[str] | None = None
+        self._bound: dict[tuple, BoundExpression] = {}
 
     def _check(self, node: ast.AST) -> None:
         allowed = (ast.BinOp, ast.UnaryOp, ast.Name, ast.Constant, ast.Call, ast.Load,
@@ -75,11 +77,23 @@ class Expression:
             if isinstance(sub, ast.Call) and not (isinstance(sub.func, ast.Name) and sub.func.id in _FUNCTIONS):
                 raise InputError(f"unknown function in {self.text!r}; allowed: {', '.join(_FUNCTIONS)}", self.where)
 
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_bound": {}}  # compiled code does not pickle (fleet workers)
+
     def names(self) -> set[str]:
-        return {n.id for n in ast.walk(self.tree) if isinstance(n, ast.Name)} - set(_FUNCTIONS)
+        if self._names is None:  # the tree never changes; walking it costs more than a short trace's monitor
+            self._names = frozenset({n.id for n in ast.walk(self.tree) if isinstance(n, ast.Name)} - set(_FUNCTIONS))
+        return set(self._names)
 
     def bind(self, params: Mapping[str, float]) -> "BoundExpression":
-        return BoundExpression(_fold(self.tree, params), self.text)
+        # the same parameter values give the same folded expression: kept (a few per expression)
+        key = tuple((k, params[k]) for k in sorted(self.names()) if k in params)
+        bound = self._bound.get(key)
+        if bound is None:
+            if len(self._bound) >= 32:
+                self._bound.clear()
+            bound = self._bound[key] = BoundExpression(_fold(self.tree, params), self.text)
+        return bound
 
 
 class BoundExpression:
