@@ -28,3 +28,27 @@ def test_dask_local_cluster_equals_the_local_campaign(tmp_path):
     assert sorted(got.counterexamples) == sorted(ref.counterexamples)
     for i in ref.counterexamples:
         assert got.counterexamples[i].read_bytes() == ref.counterexamples[i].read_bytes()
+
+
+def test_the_command_runs_on_a_scheduler_address(tmp_path):
+    import subprocess
+    import sys
+
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=":0") as cluster:
+        p = subprocess.run([sys.executable, "-m", "specmon", "falsify", "--param", "dy=-5:5", "--method", "corners",
+                            "--budget", "2", "--scheduler", cluster.scheduler_address, "--out", str(tmp_path), "-q"],
+                           capture_output=True, text=True, timeout=180)
+    assert p.returncode == 0, p.stderr
+    assert f"on dask {cluster.scheduler_address}" in p.stdout and "2 runs (2 flown" in p.stdout
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path):
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-m", "specmon", "falsify", "--param", "dy=-5:5", "--budget", "1",
+                        "--scheduler", "tcp://127.0.0.1:1", "--out", str(tmp_path), "-q"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "--scheduler" in p.stderr and p.stderr.count("\n") == 1

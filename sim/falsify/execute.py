@@ -68,7 +68,7 @@ class DaskExecutor:
         from distributed import Client
 
         self._own = client is None
-        self.client = client if client is not None else Client(address, timeout="20s")
+        self.client = client if client is not None else Client(address, timeout="10s")
         info = self.client.scheduler_info()
         self.workers = max(1, sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()))
         self.name = f"dask {self.client.scheduler.address}"
