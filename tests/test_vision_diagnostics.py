@@ -4,8 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sim.vision.diagnostics import (PAPER_TABLE3, TABLE2_BOUNDS, PerceptionBound, perception_monitor, table3,
-                                    table3_beside_paper)
+from sim.vision.diagnostics import (PAPER_TABLE3, TABLE2_BOUNDS, PerceptionBound, errors_by_distance,
+                                    perception_monitor, table3, table3_beside_paper)
 
 
 def _trace(n=101):
@@ -58,3 +58,11 @@ def test_unknown_not_satisfied_without_estimates():
     only = perception_monitor(_trace(), bounds=[PerceptionBound("y", abs=0.1)])
     assert len(only) == 1 and only[0].status == "satisfied"
     assert len(TABLE2_BOUNDS) == 7
+
+
+def test_errors_by_distance():
+    d = _trace()
+    d["est_y"] = np.where(d.true_x < 400, 1.0, 3.0)
+    by = errors_by_distance(d, edges=(0.0, 400.0, 800.0))
+    assert by["y"].tolist() == [1.0, 3.0] and by["x"].tolist() == [2.0, 2.0]
+    assert by["samples"].sum() == ((d.true_x > 0) & (d.true_x <= 800)).sum()

@@ -31,9 +31,11 @@ def test_pose_errors_within_bounds(flight):
     assert len(valid) >= 0.95 * len(flight)
     err = np.array([np.abs(np.subtract(e.pose.as_tuple(), tr.as_tuple())) for tr, e in valid])
     mean = dict(zip(("x", "y", "h", "phi", "theta", "psi"), err.mean(axis=0)))
-    # bounds: the paper's Table 3 (x 4.44 m, y 0.28 m, h 0.69 m, theta 0.058°, phi 0.069°, psi 0.043°)
-    assert mean["x"] < 4.44 and mean["y"] < 0.28 and mean["h"] < 0.69
-    assert mean["theta"] < 0.058 and mean["phi"] < 0.069 and mean["psi"] < 0.043
+    # stated bounds for this perturbed approach from 300 m (measured: x 0.49 m, y 0.033 m,
+    # h 0.058 m, theta 0.014°, phi 0.070°, psi 0.005°); the paper's Table 3 means are
+    # x 4.44 m, y 0.28 m, h 0.69 m, theta 0.058°, phi 0.069°, psi 0.043°
+    assert mean["x"] < 1.5 and mean["y"] < 0.1 and mean["h"] < 0.2
+    assert mean["theta"] < 0.04 and mean["phi"] < 0.12 and mean["psi"] < 0.02
 
 
 def test_landmarks_switch_from_corners_to_aiming_point_at_20_m(flight):

@@ -52,6 +52,20 @@ def errors(data, states=STATES, x_max: float = 800.0) -> pd.DataFrame:
                          if "est_" + s in d and "true_" + s in d})
 
 
+def errors_by_distance(data, edges=(-100.0, 20.0, 100.0, 200.0, 400.0, 600.0, 800.0), states=STATES
+                       ) -> pd.DataFrame:
+    """Mean |estimate - truth| per band of true distance to the threshold (for the plots
+    of estimate against truth over distance), with the share of valid estimates."""
+    d = window(data, max(edges))
+    e = errors(d, states, max(edges))
+    band = pd.cut(d["true_x"], list(edges))
+    out = e.groupby(band, observed=True).mean()
+    if "est_valid" in d:
+        out["valid_%"] = 100.0 * d["est_valid"].astype(float).groupby(band, observed=True).mean()
+    out["samples"] = e.groupby(band, observed=True).size()
+    return out
+
+
 def table3(data, states=STATES, x_max: float = 800.0) -> pd.DataFrame:
     """Rows mean, std; one column per state (Table 3 of the paper)."""
     e = errors(data, states, x_max)

@@ -72,7 +72,8 @@ def orient(h: np.ndarray, pts: np.ndarray) -> np.ndarray:
 
 def _transfer(h: np.ndarray, pts: np.ndarray) -> np.ndarray:
     p = np.c_[pts, np.ones(len(pts))] @ h.T
-    return p[:, :2] / p[:, 2:3]
+    with np.errstate(divide="ignore", invalid="ignore"):  # points on the vanishing line go to infinity
+        return p[:, :2] / p[:, 2:3]
 
 
 def fit_homography(src: np.ndarray, dst: np.ndarray, h0: np.ndarray | None, cfg: RegisterConfig
