@@ -148,23 +148,32 @@ class Window:
 BLOCK = 1 << 15  # samples per block: the temporaries of the bound expressions stay in the CPU cache
 
 
-def spec_margins(spec: BoundSpec, columns: dict, values: dict):
+def spec_margins(spec: BoundSpec, columns: dict, values: dict, fold=None):
     """Per-sample margin, normalised margin, bounded signal and envelope of a bound spec.
 
     Long traces are evaluated in blocks of ``BLOCK`` samples (elementwise, so the values are
     the same): on a 10⁶-sample trace this is several times faster than whole-array temporaries,
-    which spill out of the cache (bench/bench_offline.py)."""
+    which spill out of the cache (bench/bench_offline.py).  ``fold``: arrays (conjunction,
+    normalised conjunction) lowered in place to this spec's margins, block by block."""
     bound = [(b.signal, b.lower.bind(values) if b.lower is not None else None,
               b.upper.bind(values) if b.upper is not None else None) for b in spec.bounds]
     n = len(columns[spec.bounds[0].signal])
     if n <= BLOCK:
-        return _block_margins(bound, columns)
+        out = _block_margins(bound, columns)
+        if fold is not None:
+            np.minimum(fold[0], out[0], out=fold[0])
+            np.minimum(fold[1], out[1], out=fold[1])
+        return out
     margin, norm = np.empty(n), np.empty(n)
     env_lo = env_hi = None
     for a in range(0, n, BLOCK):
         part = {k: v[a:a + BLOCK] for k, v in columns.items()}
         m, nm, (sig, lo, hi) = _block_margins(bound, part, broadcast=False)
         margin[a:a + BLOCK], norm[a:a + BLOCK] = m, nm
+        if fold is not None:  # while the block is in the cache
+            c, nc = fold[0][a:a + BLOCK], fold[1][a:a + BLOCK]
+            np.minimum(c, m, out=c)
+            np.minimum(nc, nm, out=nc)
         if env_lo is None:
             env_lo = np.empty(n) if np.ndim(lo) else np.broadcast_to(np.asarray(lo, float), (n,))
             env_hi = np.empty(n) if np.ndim(hi) else np.broadcast_to(np.asarray(hi, float), (n,))
@@ -250,6 +259,9 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
     psi_spread = 0.0
     per_spec: dict[str, np.ndarray] = {}
     norms: dict[str, np.ndarray] = {}
+    conjuncts = set(spec.formula.conjuncts) if spec.formula is not None else set()
+    # Φ's margin, the minimum of its conjuncts' (NaN propagates: unknown stays unknown)
+    conj, nconj = (np.full(n, np.inf), np.full(n, np.inf)) if spec.formula is not None else (None, None)
     for sp in spec.specs:
         needs = {b.signal for b in sp.bounds} | (sp.parameters() - set(values))
         blockers = [unavailable[k] for k in sorted(needs) if k in unavailable]
@@ -260,8 +272,11 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
             verdicts.append(Verdict(sp.id, sp.name, sp.formula, UNKNOWN, None, reason="; ".join(blockers)))
             per_spec[sp.id] = np.full(n, np.nan)
             norms[sp.id] = np.full(n, np.nan)
+            if sp.id in conjuncts:
+                conj.fill(np.nan)
+                nconj.fill(np.nan)
             continue
-        margin, norm, env = spec_margins(sp, cols, values)
+        margin, norm, env = spec_margins(sp, cols, values, fold=(conj, nconj) if sp.id in conjuncts else None)
         per_spec[sp.id], norms[sp.id] = margin, norm
         spread[sp.id] = window.h_uncertainty if S.H in sp.signals(set(values)) else 0.0
         verdicts.append(_judge(sp.id, sp.name, sp.formula, margin, norm, psi, extend, window, t, x, h,
@@ -270,10 +285,6 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
 
     if spec.formula is not None:
         f = spec.formula
-        conj, nconj = np.full(n, np.inf), np.full(n, np.inf)
-        for cid in f.conjuncts:  # in place (no temporaries); NaN propagates: unknown stays unknown
-            np.minimum(conj, per_spec[cid], out=conj)
-            np.minimum(nconj, norms[cid], out=nconj)
         if any(spread.get(cid, 0.0) for cid in f.conjuncts):
             conj_lo, conj_hi = np.full(n, np.inf), np.full(n, np.inf)
             for cid in f.conjuncts:
