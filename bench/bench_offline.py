@@ -69,13 +69,22 @@ def window_of(cols: dict[str, np.ndarray]) -> Window:
     return Window(Trace(df), np.zeros(n, bool), False)
 
 
-def best_of(fn, repeat: int) -> tuple[float, object, list[float]]:
-    times, out = [], None
+def batches(fn, repeat: int, min_s: float) -> tuple[float, object, list[float]]:
+    """Seconds per call: ``repeat`` batches, each of as many calls as fill ``min_s`` seconds
+    (at least one), the mean call of each batch; the best batch is reported.  Every engine is
+    thus timed over about the same wall time, i.e. under the same load of a shared machine,
+    instead of a fast one catching a quiet millisecond that a slow one cannot."""
+    means, out = [], None
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out, times
+        calls, t0 = 0, time.perf_counter()
+        while True:
+            out = fn()
+            calls += 1
+            elapsed = time.perf_counter() - t0
+            if elapsed >= min_s:
+                break
+        means.append(elapsed / calls)
+    return min(means), out, means
 
 
 # --- specmon --------------------------------------------------------------------------------
@@ -158,13 +167,13 @@ def stlrom_convention(cols: dict[str, np.ndarray]) -> float:
     return until_robustness(conj[:-1], np.minimum(psi, conj)[:-1])
 
 
-def part1(sizes: list[int], repeat: int) -> None:
+def part1(sizes: list[int], repeat: int, min_s: float) -> None:
     import rtamt  # noqa: F401  (import time not counted)
     import stlrom  # noqa: F401
 
     rt_mon = rtamt_monitor()
-    print("Part 1: offline robustness of Φ on the same synthetic traces (best of "
-          f"{repeat}; spread = slowest/fastest - 1)")
+    print(f"Part 1: offline robustness of Φ on the same synthetic traces (best of {repeat} batches of "
+          f"≥ {min_s:g} s each; spread = slowest/fastest batch - 1)")
     hdr = (f"{'samples':>9} | {'specmon':>12} {'spread':>6} | {'rtamt':>10} {'spread':>6} | "
            f"{'stlrom':>10} {'(eval)':>10} | {'×rtamt':>7} {'×stlrom':>8} | robustness identical")
     print(hdr)
@@ -172,13 +181,14 @@ def part1(sizes: list[int], repeat: int) -> None:
     for n in sizes:
         cols = synthetic(n)
         win = window_of(cols)
-        t_sm, r_sm, ts_sm = best_of(lambda: run_specmon(win), repeat)
-        rt_repeat = max(1, repeat if n <= 100_000 else 1)
-        t_rt, r_rt, ts_rt = best_of(lambda: run_rtamt(rt_mon, cols), rt_repeat)
-        st_runs = [run_stlrom(cols) for _ in range(max(1, repeat if n <= 100_000 else 1))]
-        r_st = st_runs[0][0]
-        t_st = min(a + b for _, a, b in st_runs)
-        t_st_eval = min(b for _, _, b in st_runs)
+        t_sm, r_sm, ts_sm = batches(lambda: run_specmon(win), repeat, min_s)
+        rt_repeat = repeat if n <= 100_000 else 1  # one rtamt run on 10⁶ samples takes most of a minute
+        t_rt, r_rt, ts_rt = batches(lambda: run_rtamt(rt_mon, cols), rt_repeat, min_s)
+        st = []
+        t_st, r_st, ts_st = batches(lambda: st.append(run_stlrom(cols)) or st[-1][0], rt_repeat, min_s)
+        # stlrom timed as adding the samples + evaluating (not its parser), mean over all its runs
+        t_st_eval = statistics.fmean(b for _, _, b in st)
+        t_st = statistics.fmean(a + b for _, a, b in st)
         same_rt = r_sm == r_rt
         same_st = r_st == stlrom_convention(cols)
         spread = lambda ts: (max(ts) / min(ts) - 1) * 100 if len(ts) > 1 else float("nan")  # noqa: E731
@@ -243,12 +253,13 @@ def main_(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", default="10000,100000,1000000", help="trace lengths, comma-separated")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--min-time", type=float, default=1.0, help="seconds per timing batch")
     ap.add_argument("--fleet", type=int, default=1000, help="flights in the batch (0: skip)")
     ap.add_argument("--jobs", type=int, default=None)
     args = ap.parse_args(argv)
     sizes = [int(float(s)) for s in args.sizes.split(",") if s]
     if sizes:
-        part1(sizes, args.repeat)
+        part1(sizes, args.repeat, args.min_time)
     if args.fleet:
         part2(args.fleet, args.jobs)
     return 0
