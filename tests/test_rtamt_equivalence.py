@@ -170,3 +170,32 @@ def test_paper_specification_at_the_edge_of_its_bound(sid, signal, edge, side, i
         assert v.first_violation is None and not v.intervals
         others = [o for o in verdicts.values() if o.id not in ("phi", sid)]
         assert all(o.status == SATISFIED for o in others)
+
+
+# --- the online monitor against rtamt's online monitor -------------------------------------
+
+
+def rtamt_online_lower_bound():
+    """rtamt's online monitor cannot do Φ's unbounded until; what the online until knows after
+    each sample — its lower bound — is the past-time formula once(ψ ∧ prev historically φ)."""
+    mon = rtamt.StlDiscreteTimeSpecification()
+    for name in FRAME:
+        mon.declare_var(name, "float")
+    conj = " and ".join(rtamt_bound_spec(sp, VALUES) for sp in PAPER.specs)
+    f = PAPER.formula
+    mon.spec = f"once(({f.signal} <= {f.upper.bind(VALUES).rtamt()}) and (prev (historically ({conj}))))"
+    mon.parse()
+    return mon
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(complete_traces())
+def test_online_lower_bound_equals_rtamt_online_monitor(cols):
+    from specmon.online import OnlineMonitor
+
+    rt = rtamt_online_lower_bound()  # a fresh one: rtamt 0.4.10's reset() fails before a first update
+    mon = OnlineMonitor(PAPER, VALUES)
+    for i in range(len(cols[S.X])):
+        sample = {S.TIME: float(i), **{k: float(cols[k][i]) for k in FRAME}}
+        lower, _ = mon.update(sample).interval("phi")
+        assert lower == rt.update(i, [(k, sample[k]) for k in FRAME]), i
