@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -12,7 +12,7 @@ from .features import detect
 from .localise import Localiser, PredictedLocaliser
 from .pose import PoseConfig, refine_with_height, solve_pose
 from .references import ReferenceStack
-from .register import RegisterConfig, landmarks_in_frame, refine_ecc, register
+from .register import RegisterConfig, landmarks_in_frame, refine_ecc, register, track_ecc
 from .tracker import LandmarkTracker, TrackerConfig
 
 
@@ -92,12 +92,18 @@ class VisionEstimator:
         if roi is None:
             return self._fail(t, "runway not in view")
         pts, desc = detect(image, roi, self.stack.config.features, ref.scale)
-        reg = register(self.stack, self.best, pts, desc, self.h_ground, self.cfg.register)
+        rcfg = self.cfg.register
+        reg = register(self.stack, self.best, pts, desc, self.h_ground, rcfg)
+        tracked = False
+        if reg is None and rcfg.ecc_fallback and self.h_ground is not None:
+            strict = replace(rcfg, ecc_min_correlation=rcfg.ecc_fallback_min_correlation)
+            reg = track_ecc(self.stack, self.best, image, self.h_ground, strict)
+            tracked = reg is not None
         if reg is None:
             return self._fail(t, "runway not found")
         ref = self.stack[reg.ref_index]
-        if self.cfg.register.refine:
-            reg = refine_ecc(reg, ref, image, self.cfg.register)
+        if rcfg.refine and not tracked:
+            reg = refine_ecc(reg, ref, image, rcfg)
         detected = landmarks_in_frame(reg, ref)
         pixels, replaced = self.tracker.update(t, ref.landmark_set, detected)
         world = self.stack.landmarks_w[ref.landmark_set]
@@ -120,7 +126,9 @@ class VisionEstimator:
         # to the estimated distance
         self.best = max(self.best, min(reg.ref_index, self.stack.nearest(pose.x)))
         self.h_ground, self.prior, self.lost = reg.h_frame_ground, vision_pose, 0
-        confidence = min(1.0, reg.inliers / 30.0) * (1.0 - replaced.mean())
+        # a frame registered by intensities alone counts as half the confidence of a full match
+        support = 0.5 if tracked else min(1.0, reg.inliers / 30.0)
+        confidence = support * (1.0 - replaced.mean())
         return Estimate(t, True, pose, float(confidence), "", reg.ref_index, ref.landmark_set, pixels,
                         int(replaced.sum()), reg.inliers, vision_pose)
 

@@ -36,6 +36,11 @@ class RegisterConfig:
     ecc_side: int = 200  # templates are scaled so that their longer side is about this
     ecc_iterations: int = 30
     ecc_min_correlation: float = 0.6
+    # track by intensities alone when the features fail (beyond the paper); off: on the
+    # synthetic approach it did not recover blurred frames (no warm start survives the
+    # cold start) and let through bad alignments on clean ones (x error up to 62 m)
+    ecc_fallback: bool = False
+    ecc_fallback_min_correlation: float = 0.8
 
 
 @dataclass(frozen=True)
@@ -148,12 +153,27 @@ def register(stack: ReferenceStack, best: int, pts: np.ndarray, desc: np.ndarray
 
 def refine_ecc(reg: Registration, ref: Reference, frame: np.ndarray, cfg: RegisterConfig) -> Registration:
     """Intensity refinement of ``reg`` (unchanged when ECC fails or does not converge)."""
+    return ecc(reg, ref, frame, cfg)[0]
+
+
+def track_ecc(stack: ReferenceStack, best: int, frame: np.ndarray, h_ground_prev: np.ndarray,
+              cfg: RegisterConfig) -> Registration | None:
+    """Registration by intensities alone, from the previous frame's homography: the fallback
+    when too few SIFT features match (blur, fog, noise), where direct alignment still holds."""
+    ref = stack[best]
+    h0 = orient(h_ground_prev @ np.linalg.inv(ref.ground_h), ref.points if len(ref.points) else ref.region_w[:, :2])
+    start = Registration(ref.index, h0, h_ground_prev, 0, 0, float("nan"))
+    reg, ok = ecc(start, ref, frame, cfg)
+    return reg if ok else None
+
+
+def ecc(reg: Registration, ref: Reference, frame: np.ndarray, cfg: RegisterConfig) -> tuple[Registration, bool]:
     import cv2
 
     x0, y0, x1, y1 = ref.roi
     tpl = ref.template
     if tpl.size == 0:
-        return reg
+        return reg, False
     scale = min(cfg.ecc_side / max(tpl.shape), 3.0)
     if abs(scale - 1.0) < 0.05:
         scale = 1.0
@@ -164,7 +184,7 @@ def refine_ecc(reg: Registration, ref: Reference, frame: np.ndarray, cfg: Regist
     bx0, by0 = np.maximum(np.floor(land.min(axis=0) - 16), 0).astype(int)
     bx1, by1 = np.minimum(np.ceil(land.max(axis=0) + 16), [fw, fh]).astype(int)
     if bx1 - bx0 < 8 or by1 - by0 < 8:
-        return reg
+        return reg, False
     crop = frame[by0:by1, bx0:bx1]
     if scale != 1.0:
         interp = cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR
@@ -182,15 +202,15 @@ def refine_ecc(reg: Registration, ref: Reference, frame: np.ndarray, cfg: Regist
     try:
         cc, w = cv2.findTransformECC(tpl, img, w0, cv2.MOTION_HOMOGRAPHY, crit, None, 1)
     except cv2.error:  # no convergence: keep the feature homography
-        return reg
+        return reg, False
     if not np.isfinite(cc) or cc < cfg.ecc_min_correlation:
-        return reg
+        return reg, False
     h = orient(np.linalg.inv(f) @ w.astype(np.float64) @ np.linalg.inv(c), ref.points)
     moved = np.abs(_transfer(h, ref.landmarks_px) - _transfer(reg.h_frame_ref, ref.landmarks_px)).max()
     if moved > 4.0 * cfg.guide_px:  # ECC ran off to a different alignment
-        return reg
+        return reg, False
     hg = orient(h @ ref.ground_h, ref.region_w[:, :2])
-    return Registration(reg.ref_index, h, hg, reg.inliers, reg.matches, reg.rms_px)
+    return Registration(reg.ref_index, h, hg, reg.inliers, reg.matches, reg.rms_px), True
 
 
 def landmarks_in_frame(reg: Registration, ref: Reference) -> np.ndarray:
