@@ -108,6 +108,8 @@ def main() -> int:
     ap.add_argument("--aircraft", type=int, default=200)
     ap.add_argument("--minutes", type=float, default=15.0)
     ap.add_argument("--no-reports", action="store_true", help="skip the offline report per completed approach")
+    ap.add_argument("--tracemalloc", action="store_true", help="also trace Python allocations (slower: use for "
+                    "the memory figure, not the timing)")
     args = ap.parse_args()
 
     flights = load_flights()
@@ -124,6 +126,12 @@ def main() -> int:
     asm = SampleAssembler(forget_after_s=120.0)
     opts = CheckOptions(spec=spec, vso_mps=VSO, qnh_hpa=QNH)
 
+    if args.tracemalloc:
+        import gc
+        import tracemalloc
+
+        tracemalloc.start()
+    traced = []
     per_msg = np.empty(len(lines), dtype=np.int64)
     cpu0 = time.thread_time()
     report_ns = 0
@@ -169,6 +177,9 @@ def main() -> int:
                 report_ns += clock() - c
         if msg is not None:
             window_heard[msg.icao24] = msg.time
+        if args.tracemalloc and i in (len(lines) // 4, len(lines) // 2, 3 * len(lines) // 4, len(lines) - 1):
+            gc.collect()
+            traced.append(tracemalloc.get_traced_memory()[0] / 2**20)
         if i % 20000 == 0:
             now = session.clock
             heard = sum(1 for t in window_heard.values() if now - t <= 30.0)
@@ -203,6 +214,9 @@ def main() -> int:
     print(f"RSS: {rss0:.0f} MB before the feed, peak {rss_peak:.0f} MB, first quarter "
           f"{concurrent[len(concurrent) // 4][4]:.0f} MB, last {concurrent[-1][4]:.0f} MB; tracked aircraft "
           f"at the end {len(session.tracks)} (assembler {len(asm.aircraft)})")
+    if traced:
+        print("Python memory traced (tracemalloc) at 1/4, 1/2, 3/4 and the end of the feed: "
+              + ", ".join(f"{m:.1f} MB" for m in traced))
     print(f"samples held by the session (all aircraft): first quarter {concurrent[len(concurrent) // 4][5]}, "
           f"max {max(c[5] for c in concurrent)}, last {concurrent[-1][5]}")
     print(f"target: mean < 1000 µs per message -> {'met' if us.mean() < 1000 else 'NOT met'}")
