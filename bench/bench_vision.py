@@ -53,11 +53,11 @@ def bench_fps(runway) -> dict:
     render_ms = (time.perf_counter() - t0) / len(frames) * 1e3
     est = VisionEstimator(stack, cam)
     est.reset(x_hint=states[0].x)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     valid = 0
     for s, img in zip(states, frames):
         valid += est.process(img, s.t, s.h, x_hint=s.x).valid
-    est_s = time.perf_counter() - t0
+    est_s, est_cpu = time.perf_counter() - t0, time.process_time() - c0
     # peer: no rough localisation, SIFT on the whole frame against three references
     sift = _sift(FeatureConfig())
     sub = list(range(0, len(frames), 5))
@@ -69,6 +69,7 @@ def bench_fps(runway) -> dict:
             match(desc.astype(np.float32), stack[j].descriptors, 0.8)
     peer_s = (time.perf_counter() - t0) / len(sub)
     return {"frames": len(frames), "valid": valid, "estimator_fps": len(frames) / est_s,
+            "estimator_cpu_fps": len(frames) / est_cpu,
             "estimator_ms": est_s / len(frames) * 1e3, "render_ms": render_ms,
             "peer_full_frame_sift_fps": 1.0 / peer_s, "stack_build_s": build_s, "references": len(stack)}
 
@@ -85,8 +86,9 @@ def run_loop(use_baro: bool, truth: bool = False):
     if not truth:
         from specmon.runways import RunwayDatabase
         src.reset(RunwayDatabase.bundled().get("KARB/06"), 0)  # build the reference stack outside the timing
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = run_approach(Scenario(), source=src)
+    res.cpu_s = time.process_time() - c0
     return res, time.perf_counter() - t0
 
 
@@ -141,8 +143,11 @@ def main(argv=None) -> int:
     pd.set_option("display.width", 200)
     if args.only in (None, "fps"):
         r = bench_fps(runway)
-        print(f"estimator, 640x480, one core: {r['estimator_fps']:.1f} frames/s ({r['estimator_ms']:.1f} ms a frame, "
-              f"{r['valid']}/{r['frames']} valid, 800 m to -30 m)")
+        import os
+
+        print(f"estimator, 640x480, one core: {r['estimator_fps']:.1f} frames/s wall, {r['estimator_cpu_fps']:.1f} "
+              f"frames/s of CPU time ({r['estimator_ms']:.1f} ms a frame, {r['valid']}/{r['frames']} valid, "
+              f"800 m to -30 m; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
         print(f"  peer, SIFT on the whole frame + matching (no rough localisation): "
               f"{r['peer_full_frame_sift_fps']:.1f} frames/s")
         print(f"  rendering: {r['render_ms']:.1f} ms a frame; reference stack: {r['references']} references "
@@ -158,8 +163,9 @@ def main(argv=None) -> int:
             from sim.judge import judge
 
             verdicts = " ".join(f"{v.id}:{v.status}" for v in judge(res.trace))
-            print(f"{label} in the loop: {res.sim_s:.1f} s simulated in {wall:.1f} s wall "
-                  f"({res.sim_s / wall:.2f} simulated s per wall s), stop {res.stop_reason}; {verdicts}")
+            print(f"{label} in the loop: {res.sim_s:.1f} s simulated in {wall:.1f} s wall, {res.cpu_s:.1f} s CPU "
+                  f"({res.sim_s / wall:.2f} simulated s per wall s, {res.sim_s / res.cpu_s:.2f} per CPU s), "
+                  f"stop {res.stop_reason}; {verdicts}")
     if runs and args.only in (None, "table3"):
         t3 = table3_beside_paper(runs)
         print("\nTable 3: mean and std of |estimate - truth|, x < 800 m (nominal JSBSim approach, KARB 06)")
