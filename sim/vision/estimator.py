@@ -24,8 +24,8 @@ class EstimatorConfig:
     lost_frames_cold: int = 3  # after this many frames without the runway, drop the warm start
     # a pose that moves further than this from the previous one in one frame is a false
     # registration (the aircraft cannot): deg, and m plus a fraction of the distance
-    jump_deg: float = 4.0
-    jump_x: tuple[float, float] = (10.0, 0.05)
+    jump_deg: float = 3.0
+    jump_x: tuple[float, float] = (8.0, 0.02)
     jump_yh: tuple[float, float] = (3.0, 0.01)
 
 
