@@ -36,6 +36,7 @@ from __future__ import annotations
 import ast
 import copy
 import math
+import operator
 import re
 from dataclasses import dataclass
 from typing import Mapping, NamedTuple
@@ -161,7 +162,8 @@ _STATE = ("E", "P", "B", "Pl", "Bl", "Pu", "Bu", "Pk", "Bk", "K", "U", "X",
 _INIT = {"E": "True", "P": "INF", "B": "NINF", "Pl": "INF", "Bl": "NINF", "Pu": "INF", "Bu": "NINF",
          "Pk": "INF", "Bk": "NINF", "K": "0", "U": "INF", "X": "False", "R": "False", "RT": "NAN",
          "RX": "NAN", "RW": "NAN", "F": "None", "I": "[]", "N": "0", "D": "0"}
-_GLOBAL = {"NS": "0", "SLOW": "0", "JUDGING": "True", "END": "0", "PT": "NAN", "PX": "NAN", "LASTGAP": "-1"}
+_GLOBAL = {"NS": "0", "SLOW": "0", "JUDGING": "True", "END": "0", "PT": "NAN", "PX": "NAN", "LASTGAP": "-1",
+           "UNDEC": "0"}
 
 
 def _unknown_update(i: int, ml: str, mu: str, p: str, pk: str) -> list[str]:
@@ -296,21 +298,24 @@ class OnlineMonitor:
                      **{f"_fn_{k}": v for k, v in _FUNCTIONS.items()}}
         exec(compile(self._source, "<specmon.online>", "exec"), namespace)
         self.update, self._gap, self._state = namespace["_factory"](
-            self.ids, self._undecidable, self._clean, self._change, OnlineStatus, tuple.__new__)
+            self.ids, self._undecidable, self._clean, self._change, OnlineStatus, tuple.__new__,
+            operator.itemgetter(*self._names))
 
     def _generate(self, lines: list[str], item_m: list[str]) -> str:
         n_items = len(self.items)
         until = [it.spec is None for it in self.items]  # Φ: the until; each Φi: "always" until the end
         inv = [i for i in range(n_items) if not until[i]]
         state = [f"{v}{i}" for i in range(n_items) for v in _STATE] + list(_GLOBAL)
-        src = ["def _factory(IDS, UND, _clean, _change, _Status, _new):"]
+        src = ["def _factory(IDS, UND, _clean, _change, _Status, _new, _read):"]
         for i in range(n_items):
             src += _indent([f"{v}{i} = {_INIT[v]}" for v in _STATE])
             if until[i] and self._phi_spread:
                 src += _indent([f"E{i} = False"])
         src += _indent([f"{k} = {v}" for k, v in _GLOBAL.items()] + ["HIST = []", "_append = HIST.append"])
+        src += _indent([f"UNDEC = {sum(1 for it in self.items if it.decidable)}"])
         body = []
-        reads = [f"{_var(nm)} = sample[{nm!r}]" for nm in self._names]
+        # one C call reads every signal (a KeyError if one is missing: then the slow way)
+        reads = [", ".join(_var(nm) for nm in self._names) + " = _read(sample)"]  # time, x, h at least
         used = set(re.findall(r"\bs_\w+", " ".join(lines)))
         # a non-number where only judging reads it must fail here, before any state changes
         checks = [f"{_var(nm)} + 0.0" for nm in (S.TIME, S.X, S.H) if _var(nm) not in used]
@@ -357,25 +362,56 @@ class OnlineMonitor:
         body += _indent(jb, 2)
         body += ["NS += 1", "PT = s_time", "PX = s_x",
                  "_append((" + ", ".join(_var(nm) for nm in self._names) + ",))"]
-        # the running interval (the future unknown) and the decisions, final once made
-        ch, bounds = ["_ch = ()"], []
+        # the running interval (the future unknown) and the decisions, final once made; while
+        # the window runs (JUDGING) an invariant's lower bound is −∞, so it can only be violated
+        ch = ["_ch = ()"]
         for i in range(n_items):
             if until[i]:
                 ch += [f"if E{i}:", f"    _l{i} = B{i}; _u{i} = B{i} if B{i} > P{i} else P{i}",
                        "else:", f"    _l{i} = Bl{i}; _u{i} = Bu{i} if Bu{i} > Pu{i} else Pu{i}"]
+
+        def upper(i: int) -> str:
+            sp = self.spread[self.items[i].id]
+            return f"U{i} + {sp!r}" if sp else f"U{i}"
+
+        def lower(i: int) -> str:
+            sp = self.spread[self.items[i].id]
+            return f"(NINF if X{i} else U{i} - {sp!r})" if sp else f"(NINF if X{i} else U{i})"
+
+        def change(i: int, sign: int, bound: str) -> str:
+            return (f"D{i} = {sign}; UNDEC -= 1; "
+                    f"_ch += (_change({i}, {sign}, {bound}, {item_m[i]}, s_time, s_x, s_h),)")
+
+        def decide_until(i: int) -> list[str]:
+            return [f"if not D{i}:", f"    if _l{i} > 0: {change(i, 1, f'_l{i}')}",
+                    f"    elif _u{i} < 0: {change(i, -1, f'_u{i}')}"]
+
+        decidable = [i for i in range(n_items) if self.items[i].decidable]
+        running, ended = [], []
+        for i in decidable:
+            if until[i]:
+                running += decide_until(i)
+                ended += decide_until(i)
             else:
-                sp = self.spread[self.items[i].id]
-                if sp:
-                    ch += [f"_u{i} = U{i} + {sp!r}", f"_l{i} = NINF if JUDGING or X{i} else U{i} - {sp!r}"]
+                running += [f"if not D{i} and {upper(i)} < 0: {change(i, -1, upper(i))}"]
+                ended += [f"if not D{i}:", f"    if {lower(i)} > 0: {change(i, 1, lower(i))}",
+                          f"    elif {upper(i)} < 0: {change(i, -1, upper(i))}"]
+
+        def bounds(judging: bool) -> str:
+            out = []
+            for i in range(n_items):
+                if until[i]:
+                    out += [f"_l{i}", f"_u{i}"]
                 else:
-                    ch += [f"_u{i} = U{i}", f"_l{i} = NINF if JUDGING or X{i} else U{i}"]
-            if self.items[i].decidable:
-                ch += [f"if not D{i}:",
-                       f"    if _l{i} > 0: D{i} = 1; _ch += (_change({i}, 1, _l{i}, {item_m[i]}, s_time, s_x, s_h),)",
-                       f"    elif _u{i} < 0: D{i} = -1; _ch += (_change({i}, -1, _u{i}, {item_m[i]}, s_time, s_x, s_h),)"]
-            bounds += [f"_l{i}", f"_u{i}"]
+                    out += ["NINF" if judging else lower(i), upper(i)]
+            return "(" + ", ".join(out) + ",)"
+
+        ch += ["if JUDGING:"]
+        ch += _indent((["if UNDEC:"] + _indent(running)) if running else ["pass"])
+        ch += _indent([f"return _new(_Status, (IDS, {bounds(True)}, _ch, UND))"])
+        ch += (["if UNDEC:"] + _indent(ended)) if ended else []
+        ch += [f"return _new(_Status, (IDS, {bounds(False)}, _ch, UND))"]
         body += ch
-        body.append("return _new(_Status, (IDS, (" + ", ".join(bounds) + ",), _ch, UND))")
         src += _indent(["def update(sample):", f"    nonlocal {', '.join(state)}"] + _indent(body))
         # gap(): a phantom unknown sample after the last one (offline: unknown_after)
         gb = ["if NS == 0 or LASTGAP == NS:", "    return False", "LASTGAP = NS"]
