@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import ast
 import copy
+import functools
 import math
 import operator
 import re
@@ -296,7 +297,7 @@ class OnlineMonitor:
         self._source = self._generate(lines, item_m)
         namespace = {"INF": INF, "NINF": -INF, "NAN": NAN, "_pow": _pow, "_div": _div,
                      **{f"_fn_{k}": v for k, v in _FUNCTIONS.items()}}
-        exec(compile(self._source, "<specmon.online>", "exec"), namespace)
+        exec(_compiled(self._source), namespace)
         self.update, self._gap, self._state = namespace["_factory"](
             self.ids, self._undecidable, self._clean, self._change, OnlineStatus, tuple.__new__,
             operator.itemgetter(*self._names))
@@ -556,6 +557,13 @@ class OnlineMonitor:
         exact = lower == upper or (math.isfinite(lower) and math.isfinite(upper))
         return Verdict(it.id, it.name, it.formula, status, float(value) if exact else None,
                        float(lower), float(upper), None, first, intervals, "; ".join(reasons))
+
+
+@functools.lru_cache(maxsize=64)
+def _compiled(source: str):
+    """Compiling costs ~10 ms; a live feed starts a monitor per aircraft and runway with the
+    same specification, i.e. the same source (a pure function of it, so memoised)."""
+    return compile(source, "<specmon.online>", "exec")
 
 
 def _finite_min(a: np.ndarray) -> float | None:

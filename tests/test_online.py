@@ -345,3 +345,17 @@ def test_long_trace_evaluated_in_blocks_equals_online():
     finally:
         monkey.undo()
     assert_same_verdicts(whole, list(blocks.values()))
+
+
+def test_monitors_of_one_specification_keep_their_own_state():
+    """Monitors share compiled code (one per specification), never state."""
+    values = PAPER.values({"V_so": 39.5})
+    a, b = OnlineMonitor(PAPER, values), OnlineMonitor(PAPER, values)
+    tan3 = math.tan(math.radians(3))
+    for t, x in enumerate([800.0, 600.0, 400.0]):
+        row = {S.TIME: float(t), S.X: x, S.Y: 0.0, S.H: (x + 304.8) * tan3, S.U: 51.35, S.V: 0.0, S.W: 2.6}
+        a.update(row)
+        b.update({**row, S.V: 3.0})  # b drifts sideways: Φ2 violated
+    va, vb = {v.id: v for v in a.finish(True)}, {v.id: v for v in b.finish(True)}
+    assert va["phi2"].upper == 1.543 and vb["phi2"].status == VIOLATED
+    assert vb["phi2"].upper == pytest.approx(1.543 - 3.0)
