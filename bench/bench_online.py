@@ -157,7 +157,7 @@ def main(argv=None) -> int:
         firsts, lasts = [], []
         for _ in range(args.repeat):
             mon = OnlineMonitor(PAPER, VALUES)
-            update, k = mon.update, n // 10
+            update = mon.update
             spent = []
             for a in range(0, n, 1000):
                 part = [dict(r) for r in rows[a:a + 1000]]

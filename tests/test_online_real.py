@@ -10,7 +10,6 @@ import pytest
 
 import specmon.check as check
 from adapters import read_tracks
-from specmon import signals as S
 from specmon.aircraft import profile
 from specmon.check import CheckOptions, check_trace
 from specmon.errors import InputError
@@ -18,7 +17,7 @@ from specmon.monitor import evaluate
 from specmon.online import OnlineMonitor
 from specmon.spec import load_spec
 
-from datapaths import FR24, OPENSKY
+from datapaths import FR24
 from test_online import assert_same_verdicts
 
 
