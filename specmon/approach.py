@@ -34,6 +34,7 @@ DATUM_MAX_UNCERTAINTY_M = 30.0  # beyond this (100 ft) heights are not used at a
 # 25-ft steps: antenna and static-port height, ground effect on the static pressure. The 20
 # OpenSky landings of 2021-10-07 at Paris give offsets with a spread of about 5 m for one QNH.
 GROUND_ALT_ERROR_M = 5.0
+QNH_UNCERTAINTY_M = 12.5 * FT / 2  # a given QNH: the rounding of 25-ft altitude steps
 
 
 @dataclass
@@ -191,7 +192,7 @@ def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None) -> 
         return Datum("msl", 0.0, 0.0, f"source altitude is {trace.alt_datum.upper()} ({trace.format or 'trace'})")
     if qnh_hpa is not None:
         off = pressure_to_qnh_offset_m(qnh_hpa)
-        return Datum("qnh", off, 12.5 * FT / 2, f"pressure altitude corrected to QNH {qnh_hpa:g} hPa")
+        return Datum("qnh", off, QNH_UNCERTAINTY_M, f"pressure altitude corrected to QNH {qnh_hpa:g} hPa")
     d = trace.data
     part = slice(seg.start, seg.stop + 1)
     x, y, _ = frame.position(d[S.LAT], d[S.LON], d[S.ALT].to_numpy(float), rw)

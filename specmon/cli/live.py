@@ -11,6 +11,7 @@ from pathlib import Path
 
 from .. import signals as S
 from ..errors import InputError
+from ..approach import QNH_UNCERTAINTY_M
 from ..units import FT, pressure_to_qnh_offset_m
 from .common import add_judging_options, options_from_args
 
@@ -91,10 +92,11 @@ def live_config(args, opts, alt_datum: str):
         values["V_so"] = vso
     elif "V_so" in spec.parameters and "V_so" not in values:
         unavailable["V_so"] = "V_so unknown: give --aircraft TYPE or --vso SPEED"
-    offset = 0.0
+    offset = h_uncertainty = 0.0
     if alt_datum == "pressure":
         if opts.qnh_hpa is not None:
             offset = pressure_to_qnh_offset_m(opts.qnh_hpa)
+            h_uncertainty = QNH_UNCERTAINTY_M  # as the offline datum with --qnh
         else:
             unavailable[S.H] = ("height above the threshold unknown live: ADS-B altitude is pressure altitude and "
                                 "no --qnh was given (the report at the end estimates it from the touchdown)")
@@ -106,7 +108,8 @@ def live_config(args, opts, alt_datum: str):
             raise InputError(f"airport {args.airport!r} is not in the runway database", "--airport")
     return LiveConfig(spec=spec, values=values, unavailable=unavailable, runway=opts.runway, runways=runways,
                       alt_offset_m=offset, gate_height_m=opts.gate_height_m, from_x_m=opts.from_x, wind=opts.wind,
-                      max_gap_s=opts.max_gap_s, stale_after_s=args.stale_after, vanish_after_s=args.vanish_after)
+                      max_gap_s=opts.max_gap_s, stale_after_s=args.stale_after, vanish_after_s=args.vanish_after,
+                      h_uncertainty_m=h_uncertainty)
 
 
 def default_record_path(suffix: str) -> str:
