@@ -14,6 +14,7 @@ from specmon.check import CheckOptions, check_trace
 from specmon.live import Completed, Established, LiveConfig, LiveSession
 from specmon.runways import RunwayDatabase
 from specmon.spec import load_spec
+from specmon.approach import QNH_UNCERTAINTY_M
 from specmon.units import pressure_to_qnh_offset_m
 
 from live_senders import SbsServer, interleave, opensky_messages
@@ -54,7 +55,7 @@ def config():
     values = SPEC.values()
     values["V_so"] = VSO
     runways = RunwayDatabase.bundled().airport("LFPG")
-    return LiveConfig(spec=SPEC, values=values, runways=runways, alt_offset_m=pressure_to_qnh_offset_m(QNH),
+    return LiveConfig(spec=SPEC, values=values, runways=runways, alt_offset_m=pressure_to_qnh_offset_m(QNH), h_uncertainty_m=QNH_UNCERTAINTY_M,
                       vanish_after_s=30.0)
 
 

@@ -13,6 +13,7 @@ from specmon.errors import InputError
 from specmon.live import Completed, Established, LiveConfig, LiveSession, Stale
 from specmon.runways import RunwayDatabase, destination
 from specmon.spec import load_spec
+from specmon.approach import QNH_UNCERTAINTY_M
 from specmon.units import pressure_to_qnh_offset_m
 
 SPEC = load_spec("paper")
@@ -49,7 +50,7 @@ def test_every_real_flight_online_equals_offline(path):
         # approach may be established, and its report (the offline checker on what it kept) says so too
         airport = str(exc).split("approach to ")[1].split("/")[0]
         cfg = LiveConfig(spec=SPEC, values=values(), runways=DB.airport(airport),
-                         alt_offset_m=pressure_to_qnh_offset_m(QNH))
+                         alt_offset_m=pressure_to_qnh_offset_m(QNH), h_uncertainty_m=QNH_UNCERTAINTY_M)
         events, _ = replay(trace, cfg)
         for e in events:
             if isinstance(e, Completed):
@@ -58,7 +59,7 @@ def test_every_real_flight_online_equals_offline(path):
         return
     airports = sorted({a.runway.airport for a in res.approaches})
     cfg = LiveConfig(spec=SPEC, values=values(), runways=[r for a in airports for r in DB.airport(a)],
-                     alt_offset_m=pressure_to_qnh_offset_m(QNH))
+                     alt_offset_m=pressure_to_qnh_offset_m(QNH), h_uncertainty_m=QNH_UNCERTAINTY_M)
     events, session = replay(trace, cfg)
     done = [e for e in events if isinstance(e, Completed)]
     assert [e.runway.name for e in done] == [a.runway.name for a in res.approaches]
