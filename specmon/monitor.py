@@ -227,8 +227,8 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
     unavailable = dict(unavailable or {})
     tr = window.trace
     n = len(tr)
-    cols = {c: tr.data[c].to_numpy(dtype=float) for c in tr.data.columns
-            if c != S.TIME and np.issubdtype(tr.data[c].dtype, np.number)}
+    cols = {c: col.to_numpy(dtype=float) for c, col in tr.data.items()
+            if c != S.TIME and np.issubdtype(col.dtype, np.number)}
     t, x, h = tr.t, cols.get(S.X), cols.get(S.H)
     missing_params = spec.missing(values)
     for p in missing_params:
