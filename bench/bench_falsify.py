@@ -133,8 +133,9 @@ def scale(runs: int) -> None:
                         ("Dask LocalCluster, 2 processes", _dask)):
         ex = make()
         try:
-            if isinstance(ex, LocalExecutor):  # start the pool and import the simulator before timing
-                list(ex.run([RunRequest(-1, {}, keep_trace="never")] * 2))
+            # start the pool (or this process) and import the simulator before timing
+            list(ex.run([RunRequest(-1, {}, keep_trace="never")] * (1 if isinstance(ex, SerialExecutor) else 2))
+                 if not isinstance(ex, DaskExecutor) else [])
             with tempfile.TemporaryDirectory() as tmp:
                 r = run_campaign(c, tmp, ex)
         finally:
