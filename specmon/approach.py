@@ -49,21 +49,43 @@ class Segment:
     score: int
 
 
-def _relative_track(trace: Trace, runway: Runway, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    if trace.has(S.TRACK):
-        trk = trace.data[S.TRACK].to_numpy(dtype=float)
-        rel = frame.relative_heading(trk, runway)
-        if not np.isnan(rel).all():
-            return np.where(np.isnan(rel), 0.0, rel)
+@dataclass
+class _Track:
+    """The columns detection reads, as numpy arrays taken once per track (not per runway)."""
+
+    t: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    alt: np.ndarray
+    track: np.ndarray | None  # deg true, None when the source has no usable track
+    onground: np.ndarray  # bool
+    groundspeed: np.ndarray  # m/s, NaN when unknown
+
+    @classmethod
+    def of(cls, trace: Trace) -> "_Track":
+        d = trace.data
+        n = len(d)
+        track = d[S.TRACK].to_numpy(dtype=float) if S.TRACK in d.columns else None
+        if track is not None and np.isnan(track).all():
+            track = None
+        return cls(trace.t, d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float), d[S.ALT].to_numpy(float),
+                   track, d[S.ONGROUND].to_numpy(dtype=float) > 0.5 if S.ONGROUND in d.columns else np.zeros(n, bool),
+                   d[S.GROUNDSPEED].to_numpy(float) if S.GROUNDSPEED in d.columns else np.full(n, np.nan))
+
+
+def _relative_track(tr: _Track, runway: Runway, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    if tr.track is not None:
+        rel = frame.relative_heading(tr.track, runway)
+        return np.where(np.isnan(rel), 0.0, rel)
     # no track column: heading from successive positions in the frame
     dx, dy = np.gradient(-x), np.gradient(y)
     return np.degrees(np.arctan2(-dy, dx))
 
 
-def aligned_mask(trace: Trace, runway: Runway, offset_m: float = 0.0):
-    d = trace.data
-    x, y, h = frame.position(d[S.LAT], d[S.LON], d[S.ALT].to_numpy(dtype=float) + offset_m, runway)
-    rel = _relative_track(trace, runway, x, y)
+def aligned_mask(trace: Trace | _Track, runway: Runway, offset_m: float = 0.0):
+    tr = trace if isinstance(trace, _Track) else _Track.of(trace)
+    x, y, h = frame.position(tr.lat, tr.lon, tr.alt + offset_m, runway)
+    rel = _relative_track(tr, runway, x, y)
     length = runway.length_m if runway.length_m > 0 else 3000.0
     # the cone's apex sits a runway length past the threshold (where a localizer would be),
     # so that a 100-m strip gets a narrow cone and a 3-km runway one like Φ4's
@@ -74,6 +96,13 @@ def aligned_mask(trace: Trace, runway: Runway, offset_m: float = 0.0):
     low = ~(h > MAX_APPROACH_H_M)  # NaN altitude (on ground in FR24) counts as low
     ok = (x > -length) & (x < MAX_APPROACH_X_M) & (np.abs(y) < cone) & (np.abs(rel) < ALIGN_HEADING_DEG) & low
     return ok | (on_runway & (np.abs(rel) < 60.0)), x, y, h
+
+
+def _could_align(tr: _Track, runway: Runway) -> bool:
+    """Cheap pre-filter: some sample tracks within the alignment tolerance of the runway."""
+    if tr.track is None:
+        return True
+    return bool((np.abs(frame.relative_heading(tr.track, runway)) < ALIGN_HEADING_DEG).any())
 
 
 def _runs(mask: np.ndarray, t: np.ndarray, merge_gap: float) -> list[tuple[int, int]]:
@@ -97,14 +126,12 @@ def candidate_runways(trace: Trace, db: RunwayDatabase) -> list[Runway]:
     order = np.argsort(np.where(np.isnan(alt), -np.inf, alt))  # lowest (and unknown) first
     picks = order[: max(1, len(order) // 3)]
     picks = picks[np.linspace(0, len(picks) - 1, min(len(picks), 12)).astype(int)]
-    found: dict[str, Runway] = {}
     lat, lon = d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float)
-    for i in sorted(set(picks.tolist()) | {len(d) - 1}):
-        if np.isnan(lat[i]) or np.isnan(lon[i]):
-            continue
-        for rw in db.near(lat[i], lon[i], SEARCH_RADIUS_M):
-            if not rw.closed and not math.isnan(rw.heading_deg) and "H" not in rw.ident.upper()[-1:]:
-                found.setdefault(rw.name, rw)
+    rows = sorted(set(picks.tolist()) | {len(d) - 1})
+    found: dict[str, Runway] = {}
+    for rw in db.near_any(lat[rows], lon[rows], SEARCH_RADIUS_M):
+        if not rw.closed and not math.isnan(rw.heading_deg) and "H" not in rw.ident.upper()[-1:]:
+            found.setdefault(rw.name, rw)
     return list(found.values())
 
 
@@ -116,15 +143,18 @@ def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runw
     if not runways:
         raise NoApproachError("no runway within 30 km of the track's lowest points: the track approaches "
                               "no known runway (give --runway or --runway-threshold)", trace.source)
-    t = trace.t
+    tr = _Track.of(trace)
+    t = tr.t
     segments: list[Segment] = []
     for rw in runways:
-        mask, x, y, h = aligned_mask(trace, rw)
+        if runway is None and not _could_align(tr, rw):
+            continue
+        mask, x, y, h = aligned_mask(tr, rw)
         for a, b in _runs(mask, t, MERGE_GAP_S):
             near = (x[a:b + 1] < 8000) & (x[a:b + 1] > -500)
             if b - a < 2 or not near.any():
                 continue
-            if _airborne_before_threshold(trace, x, a, b) < 3:
+            if _airborne_before_threshold(tr, x, a, b) < 3:
                 continue  # taxiing or ground handling along the runway, not an approach
             if np.nanmin(x[a:b + 1]) > 8000:  # still far out where the track ends: not yet on final
                 continue
@@ -147,13 +177,9 @@ def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runw
     return chosen
 
 
-def _airborne_before_threshold(trace: Trace, x: np.ndarray, a: int, b: int) -> int:
-    d = trace.data.iloc[a:b + 1]
-    before = x[a:b + 1] > 0
-    if S.ONGROUND in d.columns:
-        before &= ~(d[S.ONGROUND].to_numpy(dtype=float) > 0.5)
-    if S.GROUNDSPEED in d.columns:
-        before &= ~(d[S.GROUNDSPEED].to_numpy(dtype=float) < 3.0)  # walking pace: on the ground
+def _airborne_before_threshold(tr: _Track, x: np.ndarray, a: int, b: int) -> int:
+    part = slice(a, b + 1)
+    before = (x[part] > 0) & ~tr.onground[part] & ~(tr.groundspeed[part] < 3.0)  # walking pace: on the ground
     return int(before.sum())
 
 

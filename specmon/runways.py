@@ -147,6 +147,27 @@ class RunwayDatabase:
         return [r for r in out if haversine_m(lat, lon, r.lat, r.lon) <= radius_m]
 
 
+    def near_any(self, lats, lons, radius_m: float) -> list[Runway]:
+        """Runway ends within ``radius_m`` of any of the points (one box query, then distances)."""
+        lats, lons = np.asarray(lats, float), np.asarray(lons, float)
+        ok = np.isfinite(lats) & np.isfinite(lons)
+        lats, lons = lats[ok], lons[ok]
+        if not len(lats):
+            return []
+        if self._latlon is None:
+            self._latlon = (self.table["lat"].to_numpy(dtype=float), self.table["lon"].to_numpy(dtype=float))
+        t_lat, t_lon = self._latlon
+        lat_tol = radius_m / 111_000.0
+        lon_tol = lat_tol / max(math.cos(math.radians(float(np.max(np.abs(lats))))), 0.05)
+        box = ((t_lat > lats.min() - lat_tol) & (t_lat < lats.max() + lat_tol)
+               & (t_lon > lons.min() - lon_tol) & (t_lon < lons.max() + lon_tol))
+        idx = np.flatnonzero(box)
+        if not len(idx):
+            return []
+        dist = haversine_m(t_lat[idx, None], t_lon[idx, None], lats[None, :], lons[None, :]).min(axis=1)
+        return [self._runway(i) for i in idx[dist <= radius_m]]
+
+
 def _f(value, default=float("nan")) -> float:
     try:
         v = float(value)
