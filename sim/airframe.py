@@ -128,6 +128,10 @@ class Airframe:
             ok = fdm.load_model(aircraft)
         if not ok:
             raise InputError(f"JSBSim could not load aircraft {aircraft!r}", "--aircraft")
+        # some models declare an <output> file (ball: BallOut.csv), opened in the cwd at run_ic
+        index = 0
+        while fdm.set_output_filename(index, os.devnull):
+            index += 1
         fdm.set_dt(dt)
         self.fdm = fdm
         self.dt = dt
