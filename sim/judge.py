@@ -40,8 +40,12 @@ def check(trace: Trace, spec: Spec | str = "paper", vso_ms: float | None = None,
     from specmon.check import CheckOptions, check_trace
 
     spec = load_spec(spec) if isinstance(spec, str) else spec
-    vso = vso_ms if vso_ms is not None else vso_of(str(trace.aircraft.get("type", "c310")))
-    return check_trace(trace, CheckOptions(spec=spec, vso_mps=vso, overrides=dict(overrides or {})))
+    if vso_ms is not None:
+        return check_trace(trace, CheckOptions(spec=spec, vso_mps=vso_ms, overrides=dict(overrides or {})))
+    model = str(trace.aircraft.get("type", "c310"))
+    vso_of(model)  # a clear error for a model without a profile
+    profile = lookup(JSBSIM_TYPES.get(model, model))  # the report then names the profile and its source
+    return check_trace(trace, CheckOptions(spec=spec, aircraft=profile, overrides=dict(overrides or {})))
 
 
 def judge(trace: Trace, spec: Spec | str = "paper", vso_ms: float | None = None,

@@ -152,7 +152,7 @@ def run(args) -> int:
         raise InputError(f"the run stopped ({result.stop_reason} at {result.sim_s:.1f} s, x = "
                          f"{trace['x'][-1]:.0f} m) before the monitored window x < {scenario.x0:g} m: "
                          f"nothing to judge", "specmon sim")
-    flight = check(trace, spec, vso)
+    flight = check(trace, spec, vso if args.vso else None)  # None: the profile, named in the report
     if flight.error:
         raise InputError(flight.error, trace.source)
     verdicts = flight.approaches[0].verdicts
