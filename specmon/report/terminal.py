@@ -155,7 +155,7 @@ def fleet_table(results: list[FlightResult], width: int = WIDE) -> Table:
     table = Table(title="fleet", title_justify="left", box=box.HEAVY_HEAD if wide else box.SIMPLE_HEAD,
                   pad_edge=wide, padding=(0, 1) if wide else (0, 0))
     table.add_column("file", overflow="fold" if wide else "ellipsis", no_wrap=not wide,
-                     max_width=None if wide else 18)
+                     max_width=None if wide else 20)
     for col, min_width, max_width in (("callsign", 7, 9), ("runway", 8, 9), ("outcome", 6, 9)):
         table.add_column(col, no_wrap=True, overflow="ellipsis", min_width=None if wide else min_width,
                          max_width=None if wide else max_width)
