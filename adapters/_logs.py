@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from specmon import signals as S
+from specmon.errors import InputError
 from specmon.trace import Finding, Trace
 
 VELOCITY_NOTE_BODY = ("u, v, w are body-frame velocities (paper §II.B; x forward, y right, z down): the "
@@ -55,6 +56,17 @@ def quiet(fd_level: bool = False) -> Iterator[None]:
         for fd, copy in saved:
             os.dup2(copy, fd)
             os.close(copy)
+
+
+def file_size(source: str) -> int:
+    """The size of a log that exists and is not empty; an InputError otherwise (the readers
+    are also called directly, not only through ``adapters.read_tracks``, which checks first)."""
+    if not os.path.isfile(source):
+        raise InputError("no such file", source)
+    size = os.path.getsize(source)
+    if size == 0:
+        raise InputError("empty file", source)
+    return size
 
 
 def euler_from_quaternion(q0, q1, q2, q3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

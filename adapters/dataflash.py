@@ -66,11 +66,7 @@ def read_log(path, **options) -> list[Trace]:
 
 def read(path, gps_instance: int = 0, **_options) -> list[Trace]:
     source = str(path)
-    if not os.path.isfile(source):
-        raise InputError("no such file", source)
-    size = os.path.getsize(source)
-    if size == 0:
-        raise InputError("empty file", source)
+    size = _logs.file_size(source)
     with open(source, "rb") as fh:
         head = fh.read(256)
     if head[:2] == BINARY_MAGIC:

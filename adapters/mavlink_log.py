@@ -19,7 +19,6 @@ Signals, one Trace per system id that sent positions:
 from __future__ import annotations
 
 import importlib
-import os
 import pkgutil
 from collections import Counter, defaultdict
 
@@ -81,11 +80,7 @@ def _check_dialect(dialect: str, source: str) -> None:
 def read(path, sysid: int | None = None, dialect: str = "ardupilotmega", **_options) -> list[Trace]:
     """One Trace per system that sent positions (or only ``sysid``)."""
     source = str(path)
-    if not os.path.isfile(source):
-        raise InputError("no such file", source)
-    size = os.path.getsize(source)
-    if size == 0:
-        raise InputError("empty file", source)
+    size = _logs.file_size(source)
     _check_dialect(dialect, source)
     from pymavlink import mavutil
 

@@ -50,8 +50,7 @@ def sniff(head) -> bool:
 
 def read(path, **_options) -> list[Trace]:
     source = str(path)
-    if not os.path.isfile(source):
-        raise InputError("no such file", source)
+    _logs.file_size(source)
     with open(source, "rb") as fh:
         head = fh.read(16)
     if len(head) < 16 or head[:7] != MAGIC:

@@ -220,7 +220,6 @@ def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None) -> 
         off = pressure_to_qnh_offset_m(qnh_hpa)
         return Datum("qnh", off, QNH_UNCERTAINTY_M, f"pressure altitude corrected to QNH {qnh_hpa:g} hPa")
     d = trace.data
-    part = slice(seg.start, seg.stop + 1)
     x, y, _ = frame.position(d[S.LAT], d[S.LON], d[S.ALT].to_numpy(float), rw)
     alt = d[S.ALT].to_numpy(float)
     width = max(rw.width_m if rw.width_m > 0 else 45.0, 30.0)

@@ -9,7 +9,7 @@ No I/O here beyond what callers pass in; the CLI reads files and writes reports.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 

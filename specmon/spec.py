@@ -13,7 +13,6 @@ that the numpy evaluator and the rtamt text evaluate the same floating-point exp
 from __future__ import annotations
 
 import ast
-import math
 import operator
 import tomllib
 from dataclasses import dataclass, field

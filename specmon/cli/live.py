@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -12,7 +11,7 @@ from pathlib import Path
 from .. import signals as S
 from ..errors import InputError
 from ..approach import QNH_UNCERTAINTY_M
-from ..units import FT, pressure_to_qnh_offset_m
+from ..units import pressure_to_qnh_offset_m
 from .common import add_judging_options, options_from_args
 
 HELP = "monitor approaches live: a MAVLink link (udp:, tcp:, serial:) or an SBS-1 ADS-B feed (sbs://)"
