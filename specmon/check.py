@@ -120,8 +120,10 @@ def _judge_approach(cleaned: Trace, seg: Segment, index: int, runway_source: str
 
     window, info, approach_trace = _window(framed, seg, values, opts, heights_known=usable(datum))
     verdicts = evaluate(window, opts.spec, values, unavailable)
+    stl_gaps = gaps(approach_trace.t, opts.max_gap_s or default_max_gap(approach_trace.t))
     for stl in opts.spec.stl:  # STL criteria gate themselves (e.g. "below 1000 ft"): the whole approach
-        verdicts.append(evaluate_stl(stl, approach_trace, values, opts.spec.path, unavailable))
+        verdicts.append(evaluate_stl(stl, approach_trace, values, opts.spec.path, unavailable, stl_gaps,
+                                     window.h_uncertainty))
     return ApproachResult(index, rw, runway_source, seg.outcome, info, datum, verdicts, window.trace,
                           approach_trace, values, notes, list(window.trace.quality[len(cleaned.quality):]))
 

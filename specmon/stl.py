@@ -36,7 +36,13 @@ def substitute(formula: str, values: dict[str, float], where: str) -> str:
 
 
 def evaluate_stl(spec: StlSpec, trace: Trace, values: dict[str, float], where: str,
-                 unavailable: dict[str, str] | None = None, gap_after: np.ndarray | None = None) -> Verdict:
+                 unavailable: dict[str, str] | None = None, gap_after: np.ndarray | None = None,
+                 h_uncertainty: float = 0.0) -> Verdict:
+    """rtamt's robustness at the first sample.  Gaps (``gap_after``) and missing values can
+    hide a violation: then only a violation is decided.  A formula over h is also evaluated
+    with h at both ends of the altitude datum's ± ``h_uncertainty``; it is decided only when
+    the three evaluations agree (a sensitivity check, not a proof for formulas that are not
+    monotone in h)."""
     import rtamt  # the reference engine; imported here so that plain checks start fast
 
     unavailable = unavailable or {}
@@ -66,26 +72,38 @@ def evaluate_stl(spec: StlSpec, trace: Trace, values: dict[str, float], where: s
     for c in used:
         mon.declare_var(c, "float")
     mon.spec = text
+    shifts = [0.0]
+    if S.H in used and h_uncertainty > 0:
+        shifts += [-h_uncertainty, h_uncertainty]  # the datum's two extremes
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             mon.parse()
             mon.set_sampling_period(period, "s", 0.5)
-            dataset = {"time": (grid - grid[0]).tolist()}
-            for c in used:
-                dataset[c] = np.interp(grid, t[good], cols[c][good]).tolist()
-            rob = mon.evaluate(dataset)
+            values_at = []
+            for shift in shifts:
+                dataset = {"time": (grid - grid[0]).tolist()}
+                for c in used:
+                    dataset[c] = (np.interp(grid, t[good], cols[c][good]) + (shift if c == S.H else 0.0)).tolist()
+                rob = mon.evaluate(dataset)
+                values_at.append(float(rob[0][1]) if rob else float("nan"))
     except Exception as exc:  # rtamt raises its own and antlr errors: report them as input errors
         raise InputError(f"STL specification {spec.id}: {type(exc).__name__}: {exc}", where) from None
-    value = float(rob[0][1]) if rob else float("nan")
+    value, lower, upper = values_at[0], min(values_at), max(values_at)
     incomplete = (not good.all()) or (gap_after is not None and gap_after.any())
-    if value < 0:
+    if upper < 0:
         status = VIOLATED
-    elif value > 0 and not incomplete:
+    elif lower > 0 and not incomplete:
         status = SATISFIED
     else:
         status = UNKNOWN
-    reason = "gaps or missing values in the data" if status == UNKNOWN and incomplete else ""
-    if status == UNKNOWN and not reason:
-        reason = "robustness exactly 0 (on the boundary)"
-    return Verdict(spec.id, spec.name, spec.formula, status, value, value, value, reason=reason)
+    reason = ""
+    if status == UNKNOWN:
+        if len(shifts) > 1 and lower <= 0 <= upper and lower != upper:
+            reason = (f"the verdict changes within the altitude datum's uncertainty (±{h_uncertainty:.1f} m on h: "
+                      f"robustness {lower:+.2f} … {upper:+.2f})")
+        elif incomplete:
+            reason = "gaps or missing values in the data"
+        else:
+            reason = "robustness exactly 0 (on the boundary)"
+    return Verdict(spec.id, spec.name, spec.formula, status, value, lower, upper, reason=reason)

@@ -1,0 +1,61 @@
+"""Users' STL specifications through rtamt: the FSF criteria on a real flight, unknowns, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from adapters import read_tracks
+from specmon.aircraft import profile
+from specmon.check import CheckOptions, check_trace
+from specmon.errors import InputError
+from specmon.spec import StlSpec, load_spec
+from specmon.stl import evaluate_stl
+from specmon.trace import Trace
+
+from datapaths import OPENSKY
+
+
+def test_fsf_criteria_on_a_real_landing():
+    (trace,) = read_tracks(OPENSKY / "VLG8018_20211007.csv")
+    a = check_trace(trace, CheckOptions(spec=load_spec("fsf"), aircraft=profile("A320"))).approaches[-1]
+    by_id = {v.id: v for v in a.verdicts}
+    assert list(by_id) == ["fsf_speed_1000", "fsf_sink_1000", "fsf_localizer_1000", "fsf_glideslope_1000",
+                           "fsf_stabilized_500"]
+    # the sink-rate criterion, checked independently on the samples below 1000 ft
+    d = a.approach_trace.data
+    gated = (d.h <= 304.8) & (d.h > 4.572)
+    sink_violated = bool((d.w[gated] > 5.08).any())
+    assert (by_id["fsf_sink_1000"].status == "violated") == sink_violated
+    assert by_id["fsf_localizer_1000"].status == "satisfied"  # |y| under 25 m all the way
+    assert all(v.robustness is not None for v in a.verdicts)
+
+
+def _trace(h, t=None):
+    t = np.arange(len(h), dtype=float) if t is None else np.asarray(t, float)
+    return Trace(pd.DataFrame({"time": t, "h": np.asarray(h, float)}))
+
+
+SPEC = StlSpec("low", "stays above {lim}", "always(h >= {lim})")
+
+
+def test_datum_uncertainty_and_gaps_leave_it_unknown():
+    tr = _trace([12.0, 11.0, 12.0, 13.0])  # 2 m above the limit of 9 m
+    assert evaluate_stl(SPEC, tr, {"lim": 9.0}, "x.toml").status == "satisfied"
+    v = evaluate_stl(SPEC, tr, {"lim": 9.0}, "x.toml", h_uncertainty=5.0)
+    assert v.status == "unknown" and "uncertainty" in v.reason
+    assert (v.lower, v.upper) == pytest.approx((-3.0, 7.0))
+    gap = np.array([False, True, False, False])
+    v = evaluate_stl(SPEC, tr, {"lim": 9.0}, "x.toml", gap_after=gap)
+    assert v.status == "unknown" and "gaps" in v.reason
+    # a violation seen in the data is decided whatever the gaps
+    assert evaluate_stl(SPEC, _trace([12.0, 8.0, 12.0]), {"lim": 9.0}, "x.toml",
+                        gap_after=np.array([True, False, False])).status == "violated"
+
+
+def test_bad_formula_and_missing_parameter_are_one_line_errors():
+    with pytest.raises(InputError, match=r"my\.toml.*STL specification bad"):
+        evaluate_stl(StlSpec("bad", "bad", "always(h >= )"), _trace([1.0, 2.0]), {}, "my.toml")
+    v = evaluate_stl(SPEC, _trace([1.0, 2.0]), {}, "my.toml")
+    assert v.status == "unknown" and "lim" in v.reason
