@@ -122,6 +122,27 @@ def onto(t_base: np.ndarray, t_src: np.ndarray, values: np.ndarray, max_gap: flo
     return out % 360.0 if angle else out
 
 
+def hold(t_base: np.ndarray, t_src: np.ndarray, values: np.ndarray, max_age: float) -> np.ndarray:
+    """The latest source value at or before each base time, NaN when older than ``max_age``:
+    what a live link has in hand when a position arrives (so a log read this way and the
+    same stream monitored live see the same numbers)."""
+    t_src = np.asarray(t_src, dtype=float)
+    values = np.asarray(values, dtype=float)
+    out = np.full(len(t_base), np.nan)
+    ok = np.isfinite(t_src) & np.isfinite(values)
+    t_src, values = t_src[ok], values[ok]
+    if len(t_src) == 0 or len(t_base) == 0:
+        return out
+    order = np.argsort(t_src, kind="stable")
+    t_src, values = t_src[order], values[order]
+    idx = np.searchsorted(t_src, t_base, side="right") - 1
+    have = idx >= 0
+    age = np.where(have, t_base - t_src[np.maximum(idx, 0)], np.inf)
+    fresh = have & (age <= max_age)
+    out[fresh] = values[idx[fresh]]
+    return out
+
+
 @dataclass(frozen=True)
 class Stretch:
     """A byte range of a file that no decoded message covers."""

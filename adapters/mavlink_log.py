@@ -297,7 +297,7 @@ def _trace_for(sid: int, rows, heartbeat: dict, index: _Index | None, file_quali
         cog = gps_fix["cog"].to_numpy(dtype=float)
         d[S.GROUNDSPEED] = np.where(vel == 65535, np.nan, vel * 0.01)  # UINT16_MAX: unknown
         d[S.TRACK] = np.where(cog == 65535, np.nan, cog * 0.01)
-        d[S.VERTICAL_RATE] = _logs.onto(t, vfr["t"], vfr["climb"], AIR_DATA_MAX_GAP_S) if len(vfr) else np.nan
+        d[S.VERTICAL_RATE] = _logs.hold(t, vfr["t"], vfr["climb"], AIR_DATA_MAX_GAP_S) if len(vfr) else np.nan
         trk = np.radians(d[S.TRACK].to_numpy(dtype=float))
         gs = d[S.GROUNDSPEED].to_numpy(dtype=float)
         vned, vsource = (gs * np.cos(trk), gs * np.sin(trk), -d[S.VERTICAL_RATE].to_numpy(dtype=float)), \
@@ -319,7 +319,8 @@ def _trace_for(sid: int, rows, heartbeat: dict, index: _Index | None, file_quali
         for col, src in ((S.P, "p"), (S.Q, "q"), (S.R, "r")):
             d[col] = _logs.onto(t, at, np.degrees(att[src]), ATTITUDE_MAX_GAP_S)
     if len(vfr):
-        d[S.AIRSPEED] = _logs.onto(t, vfr["t"], vfr["airspeed"], AIR_DATA_MAX_GAP_S)
+        # the latest VFR_HUD, as a live link has it when the position arrives (specmon live)
+        d[S.AIRSPEED] = _logs.hold(t, vfr["t"], vfr["airspeed"], AIR_DATA_MAX_GAP_S)
     d[S.LINE] = (1 + index.message_number(ofs)) if index is not None and (ofs >= 0).all() \
         else np.arange(1, len(d) + 1)
     notes["velocity_note"] = _logs.add_body_velocity(d, *vned, source=vsource)

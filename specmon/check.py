@@ -145,20 +145,36 @@ def _ground_altitudes(part: Trace, rw: Runway, datum: Datum) -> Trace:
 
 
 def _airspeed_basis(framed: Trace, rw: Runway, opts: CheckOptions, notes: list[str]) -> Trace:
+    """u for Φ1, sample by sample as the live monitor does: body-frame u where the attitude
+    is known (the paper's); else a logged airspeed (MAVLink VFR_HUD, DataFlash ARSP, ULog),
+    which is what V_so is defined against; else the ground speed along the approach, plus
+    the headwind component of --wind when given."""
     if framed.velocity_basis == "body":
         notes.append("u, v, w are body-frame velocities from the attitude (the paper's definition)")
         return framed
+    d = framed.data.copy()
+    u = d[S.U].to_numpy(dtype=float)
+    basis = "ground speed"
     if opts.wind is not None:
         wdir, wspd = opts.wind
         headwind = wspd * math.cos(math.radians(wdir - rw.heading_deg))
         crosswind = wspd * math.sin(math.radians(wdir - rw.heading_deg))
-        d = framed.data.copy()
-        d[S.U] = d[S.U] + headwind  # air-relative speed along the approach
+        u = u + headwind  # air-relative speed along the approach
+        basis = "ground speed + wind"
         notes.append(f"Φ1 judged on airspeed: ground speed plus the {headwind:+.1f} m/s headwind component of "
                      f"the wind {wdir:03.0f}°/{wspd / 0.514444:.0f} kt (crosswind {crosswind:+.1f} m/s)")
-        return framed.with_(data=d, airspeed_basis="ground speed + wind")
-    notes.append("Φ1 judged on ground speed (no --wind given): u is the along-approach ground speed")
-    return framed
+    airspeed = d[S.AIRSPEED].to_numpy(dtype=float) if S.AIRSPEED in d.columns else np.full(len(d), np.nan)
+    measured = np.isfinite(airspeed)
+    if measured.any():
+        u = np.where(measured, airspeed, u)
+        notes.append("Φ1 judged on the logged airspeed" if measured.all() else
+                     f"Φ1 judged on the logged airspeed where a sample has one ({int(measured.sum())} of "
+                     f"{len(d)}), elsewhere on {basis}")
+        basis = "airspeed"
+    elif opts.wind is None:
+        notes.append("Φ1 judged on ground speed (no --wind given): u is the along-approach ground speed")
+    d[S.U] = u
+    return framed.with_(data=d, airspeed_basis=basis)
 
 
 MIN_WINDOW_SAMPLES = 3

@@ -434,6 +434,8 @@ class LiveSession:
         if self.config.wind is not None and S.BODY_U not in sample:
             wdir, wspd = self.config.wind
             u += wspd * math.cos(math.radians(wdir - rw.heading_deg))
+        if S.BODY_U not in sample and not math.isnan(_num(sample.get(S.AIRSPEED))):
+            u = _num(sample[S.AIRSPEED])  # a logged airspeed, as offline (specmon.check._airspeed_basis)
         out = {k: val for k, val in sample.items() if k not in GEODETIC or k == S.TIME}
         out.update({S.TIME: float(sample[S.TIME]), S.X: x, S.Y: y, S.H: h, S.U: u, S.V: v, S.W: w})
         return out
