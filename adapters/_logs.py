@@ -97,6 +97,15 @@ def body_velocity(phi_deg, theta_deg, psi_deg, vn, ve, vd) -> tuple[np.ndarray, 
     return u, v, w
 
 
+def _finite_in_time_order(t_src, values) -> tuple[np.ndarray, np.ndarray]:
+    t_src = np.asarray(t_src, dtype=float)
+    values = np.asarray(values, dtype=float)
+    ok = np.isfinite(t_src) & np.isfinite(values)
+    t_src, values = t_src[ok], values[ok]
+    order = np.argsort(t_src, kind="stable")
+    return t_src[order], values[order]
+
+
 def onto(t_base: np.ndarray, t_src: np.ndarray, values: np.ndarray, max_gap: float,
          angle: bool = False) -> np.ndarray:
     """Linear interpolation of a slower (or faster) stream onto the position clock.
@@ -104,15 +113,10 @@ def onto(t_base: np.ndarray, t_src: np.ndarray, values: np.ndarray, max_gap: flo
     Samples farther than ``max_gap`` from every source sample are NaN: a gap in a stream
     must stay a gap, not become a straight line.  ``angle`` interpolates on the circle.
     """
-    t_src = np.asarray(t_src, dtype=float)
-    values = np.asarray(values, dtype=float)
+    t_src, values = _finite_in_time_order(t_src, values)
     out = np.full(len(t_base), np.nan)
-    ok = np.isfinite(t_src) & np.isfinite(values)
-    t_src, values = t_src[ok], values[ok]
     if len(t_src) == 0 or len(t_base) == 0:
         return out
-    order = np.argsort(t_src, kind="stable")
-    t_src, values = t_src[order], values[order]
     if angle:
         values = np.degrees(np.unwrap(np.radians(values)))
     out = np.interp(t_base, t_src, values)
@@ -126,15 +130,10 @@ def hold(t_base: np.ndarray, t_src: np.ndarray, values: np.ndarray, max_age: flo
     """The latest source value at or before each base time, NaN when older than ``max_age``:
     what a live link has in hand when a position arrives (so a log read this way and the
     same stream monitored live see the same numbers)."""
-    t_src = np.asarray(t_src, dtype=float)
-    values = np.asarray(values, dtype=float)
+    t_src, values = _finite_in_time_order(t_src, values)
     out = np.full(len(t_base), np.nan)
-    ok = np.isfinite(t_src) & np.isfinite(values)
-    t_src, values = t_src[ok], values[ok]
     if len(t_src) == 0 or len(t_base) == 0:
         return out
-    order = np.argsort(t_src, kind="stable")
-    t_src, values = t_src[order], values[order]
     idx = np.searchsorted(t_src, t_base, side="right") - 1
     have = idx >= 0
     age = np.where(have, t_base - t_src[np.maximum(idx, 0)], np.inf)
