@@ -62,16 +62,8 @@ def landing_path_figures(trace: Trace | list[Trace], out_dir: str | Path, stem: 
         ax.plot(trace["est_x"], trace["est_h"], ".", color="tab:orange", ms=2, label="seen by the controllers")
     ax.axvline(x0, color="grey", lw=0.8, ls=":")
     ax.text(x0, ax.get_ylim()[1], f" x0 = {x0:g} m", va="top", fontsize=8, color="grey")
-    ax.set_xlabel("x, distance before the threshold (m)")
-    ax.set_ylabel("h, height above the threshold (m)")
-    ax.invert_xaxis()
-    ax.set_title(f"Landing path, vertical plane ({label})")
-    ax.legend(fontsize=8, loc="lower left")
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    files.append(out / f"{stem}-vertical.png")
-    fig.savefig(files[-1], dpi=120)
-    plt.close(fig)
+    files.append(_finish(plt, fig, ax, "h, height above the threshold (m)",
+                         f"Landing path, vertical plane ({label})", "lower left", out / f"{stem}-vertical.png"))
 
     fig, ax = plt.subplots(figsize=(8, 4.2))
     ax.axhline(0.0, color="k", ls="--", lw=1, label="centreline")
@@ -83,17 +75,23 @@ def landing_path_figures(trace: Trace | list[Trace], out_dir: str | Path, stem: 
     span = max(max(float(np.nanmax(np.abs(t[S.Y]))) for t in traces) * 1.5, 5.0)
     ax.set_ylim(-span, span)
     ax.axvline(x0, color="grey", lw=0.8, ls=":")
+    files.append(_finish(plt, fig, ax, "y, lateral deviation (m, + left)",
+                         f"Landing path, horizontal plane ({label})", "upper right", out / f"{stem}-horizontal.png"))
+    return files
+
+
+def _finish(plt, fig, ax, ylabel: str, title: str, legend_loc: str, path: Path) -> Path:
+    """The axes both landing-path figures share, then the file."""
     ax.set_xlabel("x, distance before the threshold (m)")
-    ax.set_ylabel("y, lateral deviation (m, + left)")
+    ax.set_ylabel(ylabel)
     ax.invert_xaxis()
-    ax.set_title(f"Landing path, horizontal plane ({label})")
-    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title(title)
+    ax.legend(fontsize=8, loc=legend_loc)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    files.append(out / f"{stem}-horizontal.png")
-    fig.savefig(files[-1], dpi=120)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
-    return files
+    return path
 
 
 def _paths(ax, traces: list[Trace], signal: str, labels: list[str] | None) -> None:
