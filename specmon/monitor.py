@@ -21,7 +21,10 @@ Semantics (DESIGN.md, "Specification semantics"):
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -32,9 +35,9 @@ from .trace import Trace
 SATISFIED, VIOLATED, UNKNOWN = "satisfied", "violated", "unknown"
 
 
-@dataclass
-class Interval:
-    """A maximal run of samples with a negative margin."""
+class Interval(NamedTuple):
+    """A maximal run of samples with a negative margin.  A named tuple: a noisy trace has
+    hundreds of these, and tuples are built several times faster than dataclass objects."""
 
     t_start: float
     t_end: float
@@ -43,7 +46,44 @@ class Interval:
     worst: float  # most negative margin in the run (m or m/s)
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        return self._asdict()
+
+
+class Intervals(Sequence):
+    """A verdict's violation intervals, built on first use from the runs' indices: a noisy
+    10⁴-sample trace has hundreds, while fleet and falsification runs read none of them.
+    Compares equal to the list of the same intervals; pickles as that list."""
+
+    __slots__ = ("_runs", "_items")
+
+    def __init__(self, starts: np.ndarray, stops: np.ndarray, worst: np.ndarray, times, x: np.ndarray | None):
+        self._runs = (starts, stops, worst, times, x)
+        self._items: list[Interval] | None = None
+
+    def _list(self) -> list[Interval]:
+        if self._items is None:
+            starts, stops, worst, times, x = self._runs
+            self._items = _interval_list(starts, stops, worst, times(), x)
+            self._runs = None
+        return self._items
+
+    def __len__(self) -> int:
+        return len(self._items) if self._items is not None else len(self._runs[0])
+
+    def __getitem__(self, i):
+        return self._list()[i]
+
+    def __iter__(self):
+        return iter(self._list())
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Sequence) and not isinstance(other, str) and self._list() == list(other)
+
+    def __repr__(self) -> str:
+        return repr(self._list())
+
+    def __reduce__(self):
+        return list, (self._list(),)
 
 
 @dataclass
@@ -57,12 +97,13 @@ class Verdict:
     upper: float | None = None
     normalised: float | None = None  # worst normalised margin in the window
     first_violation: dict | None = None  # {t, x, h, margin}
-    intervals: list[Interval] = field(default_factory=list)
+    intervals: Sequence[Interval] = field(default_factory=list)
     reason: str = ""  # why unknown, or a note on how it was judged
     margin: np.ndarray | None = field(default=None, repr=False)  # per sample, for plots
     normalised_margin: np.ndarray | None = field(default=None, repr=False)
     signal: str = ""  # the bounded signal (for plots)
-    envelope: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)  # (lower, upper)
+    # (lower, upper) per sample, or a number where the bound is constant
+    envelope: tuple[np.ndarray | float, np.ndarray | float] | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict:
         out = {k: getattr(self, k) for k in ("id", "name", "formula", "status", "robustness", "lower",
@@ -158,63 +199,68 @@ def spec_margins(spec: BoundSpec, columns: dict, values: dict, fold=None):
     bound = [(b.signal, b.lower.bind(values) if b.lower is not None else None,
               b.upper.bind(values) if b.upper is not None else None) for b in spec.bounds]
     n = len(columns[spec.bounds[0].signal])
-    if n <= BLOCK:
-        out = _block_margins(bound, columns)
-        if fold is not None:
-            np.minimum(fold[0], out[0], out=fold[0])
-            np.minimum(fold[1], out[1], out=fold[1])
-        return out
-    margin, norm = np.empty(n), np.empty(n)
-    env_lo = env_hi = None
-    for a in range(0, n, BLOCK):
-        part = {k: v[a:a + BLOCK] for k, v in columns.items()}
-        m, nm, (sig, lo, hi) = _block_margins(bound, part, broadcast=False)
-        margin[a:a + BLOCK], norm[a:a + BLOCK] = m, nm
-        if fold is not None:  # while the block is in the cache
-            c, nc = fold[0][a:a + BLOCK], fold[1][a:a + BLOCK]
-            np.minimum(c, m, out=c)
-            np.minimum(nc, nm, out=nc)
-        if env_lo is None:
-            env_lo = np.empty(n) if np.ndim(lo) else np.broadcast_to(np.asarray(lo, float), (n,))
-            env_hi = np.empty(n) if np.ndim(hi) else np.broadcast_to(np.asarray(hi, float), (n,))
-        if np.ndim(lo):
-            env_lo[a:a + BLOCK] = lo
-        if np.ndim(hi):
-            env_hi[a:a + BLOCK] = hi
-    return margin, norm, (sig, env_lo, env_hi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if n <= BLOCK:
+            out = _block_margins(bound, columns)
+            if fold is not None:
+                np.minimum(fold[0], out[0], out=fold[0])
+                np.minimum(fold[1], out[1], out=fold[1])
+            return out
+        margin, norm = np.empty(n), np.empty(n)
+        env_lo = env_hi = None
+        for a in range(0, n, BLOCK):
+            part = {k: v[a:a + BLOCK] for k, v in columns.items()}
+            m, nm, (sig, lo, hi) = _block_margins(bound, part)
+            margin[a:a + BLOCK], norm[a:a + BLOCK] = m, nm
+            if fold is not None:  # while the block is in the cache
+                c, nc = fold[0][a:a + BLOCK], fold[1][a:a + BLOCK]
+                np.minimum(c, m, out=c)
+                np.minimum(nc, nm, out=nc)
+            if env_lo is None:
+                env_lo = np.empty(n) if np.ndim(lo) else lo
+                env_hi = np.empty(n) if np.ndim(hi) else hi
+            if np.ndim(lo):
+                env_lo[a:a + BLOCK] = lo
+            if np.ndim(hi):
+                env_hi[a:a + BLOCK] = hi
+        return margin, norm, (sig, env_lo, env_hi)
 
 
-def _block_margins(bound, columns: dict, broadcast: bool = True):
+def _block_margins(bound, columns: dict):
+    """Margin, normalised margin and envelope of one block.  Arithmetic in place where it can
+    be: on a 10⁴-sample trace fresh temporaries cost more (first-touch page faults) than the
+    arithmetic itself (bench/bench_offline.py); the values are those of min(s − lo, hi − s)
+    and m / (hi − lo) all the same.  The caller holds ``np.errstate`` for the divisions."""
     margin = norm = None
     env = None
     for signal, lower, upper in bound:
         s = columns[signal]
         lo = lower(columns) if lower is not None else None
         hi = upper(columns) if upper is not None else None
-        parts = []
         if lo is not None:
-            parts.append(s - lo)
-        if hi is not None:
-            parts.append(hi - s)
-        m = parts[0] if len(parts) == 1 else np.minimum(parts[0], parts[1])
-        m = np.broadcast_to(np.asarray(m, dtype=float), s.shape)
-        if lo is not None and hi is not None:
-            width = hi - lo
+            m = np.subtract(s, lo)
+            if hi is not None:
+                np.minimum(m, np.subtract(hi, s), out=m)
         else:
-            width = np.abs(hi if hi is not None else lo)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            if np.ndim(width) == 0:  # constant bounds: one division, no mask (the same values)
-                n = m / width if width > 0 else np.full(s.shape, np.nan)
-            else:
-                n = np.where(width > 0, m / width, np.nan)
-        margin = m if margin is None else np.minimum(margin, m)
-        norm = n if norm is None else np.fmin(norm, n)
-        if env is None:
-            elo, ehi = (lo if lo is not None else -np.inf), (hi if hi is not None else np.inf)
-            if broadcast:
-                elo = np.broadcast_to(np.asarray(elo, float), s.shape)
-                ehi = np.broadcast_to(np.asarray(ehi, float), s.shape)
-            env = (signal, elo, ehi)
+            m = np.subtract(hi, s)
+        if m.shape != np.shape(s):
+            m = np.broadcast_to(m, np.shape(s)).astype(float)
+        width = (hi - lo) if lo is not None and hi is not None else np.abs(hi if hi is not None else lo)
+        if np.ndim(width) == 0:  # constant bounds: one division, no mask
+            n = m / width if width > 0 else np.full(m.shape, np.nan)
+        else:
+            unusable = ~(width > 0)  # zero, negative or NaN width: no normalised margin
+            n = np.divide(m, width, out=width if width.flags.writeable and width is not lo and width is not hi
+                          else None)
+            if unusable.any():
+                n[unusable] = np.nan
+        if margin is None:
+            margin, norm = m, n
+        else:
+            np.minimum(margin, m, out=margin)
+            np.fmin(norm, n, out=norm)
+        if env is None:  # scalars stay scalars (a constant bound): reports broadcast them
+            env = (signal, lo if lo is not None else -np.inf, hi if hi is not None else np.inf)
     return margin, norm, env
 
 
@@ -227,9 +273,9 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
     unavailable = dict(unavailable or {})
     tr = window.trace
     n = len(tr)
-    cols = {c: col.to_numpy(dtype=float) for c, col in tr.data.items()
-            if c != S.TIME and np.issubdtype(col.dtype, np.number)}
-    t, x, h = tr.t, cols.get(S.X), cols.get(S.H)
+    cols = _columns(tr, spec)
+    times = cache(lambda: tr.t)  # read from the frame only when a violation needs a time
+    x, h = cols.get(S.X), cols.get(S.H)
     missing_params = spec.missing(values)
     for p in missing_params:
         unavailable.setdefault(p, f"parameter {p} has no value")
@@ -279,7 +325,7 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
         margin, norm, env = spec_margins(sp, cols, values, fold=(conj, nconj) if sp.id in conjuncts else None)
         per_spec[sp.id], norms[sp.id] = margin, norm
         spread[sp.id] = window.h_uncertainty if S.H in sp.signals(set(values)) else 0.0
-        verdicts.append(_judge(sp.id, sp.name, sp.formula, margin, norm, psi, extend, window, t, x, h,
+        verdicts.append(_judge(sp.id, sp.name, sp.formula, margin, norm, psi, extend, window, times, x, h,
                                signal=env[0], envelope=(env[1], env[2]), invariant=True,
                                spread=spread[sp.id], psi_spread=psi_spread, window_end=window_end))
 
@@ -292,7 +338,7 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
                 conj_hi = np.minimum(conj_hi, per_spec[cid] + spread.get(cid, 0.0))
         else:  # no datum spread: both ends are the margin itself (x ± 0.0 == x)
             conj_lo = conj_hi = conj
-        phi = _judge(f.id, f.name, f.text, conj, nconj, psi, extend, window, t, x, h,
+        phi = _judge(f.id, f.name, f.text, conj, nconj, psi, extend, window, times, x, h,
                      bounds=(conj_lo, conj_hi), psi_spread=psi_spread, window_end=window_end)
         if f.signal in unavailable:
             phi.status, phi.reason = UNKNOWN, unavailable[f.signal]
@@ -304,7 +350,24 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
     return verdicts
 
 
-def _judge(sid, name, formula, margin, norm, psi, extend, window, t, x, h, signal="", envelope=None,
+def _columns(tr: Trace, spec: Spec) -> dict[str, np.ndarray]:
+    """The numeric columns the specification can use, as float arrays (views where the data
+    are float already): only those, as a trace may carry many more (positions, raw fields)."""
+    wanted = {S.X, S.H}
+    for sp in spec.specs:
+        wanted |= {b.signal for b in sp.bounds} | sp.parameters()  # names not given values are signals
+    if spec.formula is not None:
+        wanted |= {spec.formula.signal} | spec.formula.upper.names()
+    wanted.discard(S.TIME)
+    data, out = tr.data, {}
+    present = data.columns
+    for c in wanted:  # one column lookup each: a pandas Series costs ~15 µs, more than a margin
+        if c in present and (col := data[c]).dtype.kind in "fiub":
+            out[c] = col.to_numpy(dtype=float)
+    return out
+
+
+def _judge(sid, name, formula, margin, norm, psi, extend, window, times, x, h, signal="", envelope=None,
            invariant=False, spread=0.0, psi_spread=0.0, bounds=None, window_end=None) -> Verdict:
     """``bounds`` (or ``margin ± spread``) are the margins at the two ends of what the data
     allow (the datum's uncertainty); the verdict is decided only when both ends agree."""
@@ -344,15 +407,17 @@ def _judge(sid, name, formula, margin, norm, psi, extend, window, t, x, h, signa
     first, intervals = None, []
     if end and not judged.min() >= 0:  # some sample negative or unknown (NaN): look for violations
         starts, stops, worst = _negative_runs(judged)
-        intervals = _interval_list(starts, stops, worst, t, x)
+        intervals = Intervals(starts, stops, worst, times, x)
         if len(starts):  # the first violation is where the first run of negative margins starts
             i = int(starts[0])
-            first = {"t": float(t[i]), "x": float(x[i]) if x is not None else None,
+            first = {"t": float(times()[i]), "x": float(x[i]) if x is not None else None,
                      "h": float(h[i]) if h is not None else None, "margin": float(judged[i])}
     worst_norm = None
     if norm is not None and end:
-        w = float(np.min(norm[:end], where=np.isfinite(norm[:end]), initial=np.inf))
-        worst_norm = w if w < np.inf else None
+        w = float(np.fmin.reduce(norm[:end]))  # the smallest non-NaN value, in one pass
+        if w == -np.inf:  # the worst *finite* one is wanted: look again without the infinities
+            w = float(np.min(norm[:end], where=np.isfinite(norm[:end]), initial=np.inf))
+        worst_norm = w if -np.inf < w < np.inf else None
     # a number when the data decide it exactly; an interval (lower, upper) otherwise
     exact = lower == upper or (np.isfinite(lower) and np.isfinite(upper))
     return Verdict(sid, name, formula, status, value if exact else None, lower, upper,
@@ -385,7 +450,7 @@ def _negative_runs(margin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
 def _interval_list(starts, stops, worst, t: np.ndarray, x: np.ndarray | None) -> list[Interval]:
     ts, te = t[starts].tolist(), t[stops].tolist()
     xs, xe = (x[starts].tolist(), x[stops].tolist()) if x is not None else ([np.nan] * len(starts),) * 2
-    return [Interval(*v) for v in zip(ts, te, xs, xe, worst.tolist())]
+    return list(map(Interval._make, zip(ts, te, xs, xe, worst.tolist())))
 
 
 def _intervals(margin: np.ndarray, t: np.ndarray, x: np.ndarray | None) -> list[Interval]:

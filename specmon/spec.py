@@ -16,6 +16,7 @@ import ast
 import operator
 import tomllib
 from dataclasses import dataclass, field
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
@@ -108,6 +109,8 @@ class BoundExpression:
     def __call__(self, signals: Mapping[str, Any]):
         if self.constant is not None:
             return self.constant
+        if any(isinstance(signals[s], np.ndarray) for s in self.signals):
+            return _evaluate(self.tree, signals)[0]
         return eval(self._code, {"__builtins__": {}}, {**_FUNCTIONS, **{s: signals[s] for s in self.signals}})
 
     def rtamt(self) -> str:
@@ -137,6 +140,42 @@ def _fold(node: ast.AST, params: Mapping[str, float]) -> ast.AST:
         if all(isinstance(a, ast.Constant) for a in args):
             return ast.Constant(float(_FUNCTIONS[node.func.id](*[a.value for a in args])))
         return ast.Call(func=node.func, args=args, keywords=[])
+    raise TypeError(type(node).__name__)
+
+
+_UFUNCS = {ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply, ast.Div: np.true_divide,
+           ast.Pow: np.power}
+
+
+def _evaluate(node: ast.AST, signals: Mapping[str, Any]) -> tuple[Any, bool]:
+    """(value, owned) of a folded tree over arrays: each operation writes into an array an
+    inner operation made (owned) instead of a new one.  The same IEEE operations in the same
+    order, so the same values as ``eval``; on a 10⁴-sample trace fresh temporaries cost more
+    than the arithmetic (first-touch page faults; bench/bench_offline.py)."""
+    if isinstance(node, ast.Constant):
+        return node.value, False
+    if isinstance(node, ast.Name):
+        return signals[node.id], False
+    if isinstance(node, ast.UnaryOp):
+        v, owned = _evaluate(node.operand, signals)
+        if isinstance(node.op, ast.UAdd):
+            return v, owned
+        if owned:
+            return np.negative(v, out=v), True
+        r = -v
+        return r, isinstance(r, np.ndarray)
+    if isinstance(node, ast.BinOp):
+        (a, a_own), (b, b_own) = _evaluate(node.left, signals), _evaluate(node.right, signals)
+        op = type(node.op)
+        if a_own and (np.ndim(b) == 0 or np.shape(b) == a.shape):
+            return _UFUNCS[op](a, b, out=a), True
+        if b_own and (np.ndim(a) == 0 or np.shape(a) == b.shape):
+            return _UFUNCS[op](a, b, out=b), True
+        r = _BINOPS[op](a, b)
+        return r, isinstance(r, np.ndarray)
+    if isinstance(node, ast.Call):
+        r = _FUNCTIONS[node.func.id](*[_evaluate(a, signals)[0] for a in node.args])
+        return r, isinstance(r, np.ndarray)
     raise TypeError(type(node).__name__)
 
 
@@ -175,12 +214,16 @@ class BoundSpec:
     bounds: tuple[Bound, ...]
 
     def parameters(self) -> set[str]:
+        return set(self._names)
+
+    @cached_property
+    def _names(self) -> frozenset[str]:  # asked for on every evaluation: walked once
         names: set[str] = set()
         for b in self.bounds:
             for e in (b.lower, b.upper):
                 if e is not None:
                     names |= e.names()
-        return names
+        return frozenset(names)
 
     def signals(self, known_params: set[str]) -> set[str]:
         return {b.signal for b in self.bounds} | (self.parameters() - known_params)

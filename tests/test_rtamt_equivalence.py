@@ -172,6 +172,28 @@ def test_paper_specification_at_the_edge_of_its_bound(sid, signal, edge, side, i
         assert all(o.status == SATISFIED for o in others)
 
 
+def test_violation_intervals_are_runs_of_negative_margin_and_survive_pickling():
+    """Intervals are built only when read; they equal the list of runs and pickle as it."""
+    import pickle
+
+    from specmon.monitor import Interval
+
+    xs = [900.0, 800.0, 700.0, 600.0, 500.0, 400.0, 300.0, 200.0, -300.0]  # the last: h ≤ h_f
+    rows = [nominal(x) for x in xs]
+    for i in (2, 3, 6):  # two runs of Φ2 violations: samples 2-3 and 6
+        rows[i][S.V] = 2.0 + i / 10
+    df = pd.DataFrame(rows)
+    df.insert(0, S.TIME, np.arange(len(rows), dtype=float) * 0.5)
+    v = {v.id: v for v in evaluate(Window(Trace(df), np.zeros(len(rows), bool), False), PAPER, VALUES)}["phi2"]
+    assert len(v.intervals) == 2
+    want = [Interval(1.0, 1.5, 700.0, 600.0, 1.543 - 2.3), Interval(3.0, 3.0, 300.0, 300.0, 1.543 - 2.6)]
+    assert [tuple(pytest.approx(a) for a in i) for i in v.intervals] == [tuple(w) for w in want]
+    assert v.intervals == list(v.intervals) and list(v.intervals) == v.intervals
+    again = pickle.loads(pickle.dumps(v))
+    assert type(again.intervals) is list and again.intervals == v.intervals
+    assert v.to_dict()["intervals"][1]["t_start"] == 3.0
+
+
 # --- the online monitor against rtamt's online monitor -------------------------------------
 
 

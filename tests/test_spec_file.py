@@ -37,6 +37,30 @@ def test_bound_expressions_fold_parameters_exactly():
     assert PAPER.spec("phi1").bounds[0].lower.bind(values).constant == pytest.approx(1.3 * 40.0 - 2.572)
 
 
+@pytest.mark.parametrize("text", [
+    "-(x + 3048.0) * tand(2.0)", "(x + 304.8 - 304.8) * tand(3.7)", "2.0 * tand(3.0) * u",
+    "x * u - u / (x + 1.0)", "abs(y - x) + -u", "-(-(x)) * 1.5", "x", "sqrt(abs(x)) ** 2.0 - x"])
+def test_array_evaluation_is_eval_exactly_and_never_writes_a_signal(text):
+    """Bounds over arrays are evaluated in place into their own temporaries: the values are
+    eval's, bit for bit, and the trace's columns are untouched."""
+    from specmon.spec import _FUNCTIONS, Expression
+
+    rng = np.random.default_rng(1)
+    cols = {k: rng.normal(0, 500, 1000) for k in ("x", "y", "u")}
+    before = {k: v.copy() for k, v in cols.items()}
+    bound = Expression(text, "test").bind({})
+    fast = bound(cols)
+    slow = np.asarray(eval(bound._code, {"__builtins__": {}}, {**_FUNCTIONS, **cols}), dtype=float)
+    with np.errstate(invalid="ignore"):
+        assert np.array_equal(np.asarray(fast, dtype=float), slow, equal_nan=True)
+    for k in cols:
+        assert np.array_equal(cols[k], before[k]), f"{k} was overwritten"
+    # scalars still go through the plain path and agree
+    one = {k: float(v[3]) for k, v in cols.items()}
+    with np.errstate(invalid="ignore"):
+        assert np.array_equal(np.float64(bound(one)), slow[3], equal_nan=True)
+
+
 def test_user_copy_with_edits_and_window(tmp_path):
     text = (resources.files("specmon.specs").joinpath("paper.toml").read_text()
             .replace("beta    = { value = 2.0,", "beta    = { value = 5.0,"))
