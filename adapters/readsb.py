@@ -162,6 +162,8 @@ def trace_from_document(doc: dict, path: str, findings: list[Finding]) -> Trace:
         S.VERTICAL_RATE: field(7, "vertical rate", "ft/min") * FPM,
         S.ONGROUND: onground if onground.isna().any() else onground.astype(bool),
     }
+    if 12 in rows and rows[12].notna().any():  # from Comm-B (BDS 6,0): V_so is an indicated speed too
+        columns[S.AIRSPEED] = field(12, "indicated airspeed", "kt") * KT
     if 13 in rows and rows[13].notna().any():
         columns[S.PHI] = field(13, "roll", "deg")
     columns[S.LINE] = lines

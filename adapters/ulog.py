@@ -219,9 +219,11 @@ def _trace(topics: dict, log, quality: list[Finding], source: str) -> Trace:
     air_name = next((n for n in AIRSPEED_TOPICS if n in topics), None)
     if air_name:
         air = topics[air_name]
-        d[S.AIRSPEED] = _logs.onto(tb, air["timestamp"] * 1e-6, _array(air, "true_airspeed_m_s"),
-                                   AIR_DATA_MAX_GAP_S)
-        notes["airspeed_note"] = f"airspeed = {air_name}.true_airspeed_m_s"
+        # V_so is an indicated (calibrated) speed: that field where the log has it
+        field = next(f for f in ("calibrated_airspeed_m_s", "indicated_airspeed_m_s", "true_airspeed_m_s")
+                     if f in air or f == "true_airspeed_m_s")
+        d[S.AIRSPEED] = _logs.onto(tb, air["timestamp"] * 1e-6, _array(air, field), AIR_DATA_MAX_GAP_S)
+        notes["airspeed_note"] = f"airspeed = {air_name}.{field}"
     if gnss is not None and position_source == "vehicle_global_position" and (
             "alt" in gnss or "altitude_msl_m" in gnss):
         # PX4 up to v1.13: alt (mm); from v1.14 sensor_gps: altitude_msl_m (m)

@@ -25,7 +25,7 @@ GROUNDSPEED = "groundspeed"  # m/s
 TRACK = "track"  # deg true, course over ground
 VERTICAL_RATE = "vertical_rate"  # m/s, positive climbing
 ONGROUND = "onground"  # bool
-AIRSPEED = "airspeed"  # m/s (true airspeed where the source has it)
+AIRSPEED = "airspeed"  # m/s, as the source logs it (indicated: readsb IAS, VFR_HUD; ULog/DataFlash say which)
 
 # attitude and rates (optional)
 PHI, THETA, PSI = "phi", "theta", "psi"  # deg (psi true heading)

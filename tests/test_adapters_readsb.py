@@ -60,11 +60,27 @@ def test_fields_follow_the_documented_layout():
         assert row["line"] == i + 1
         if len(e) > 9:
             assert row["alt_geometric"] == pytest.approx(e[10] * FT)
+            assert row["airspeed"] == pytest.approx(e[12] * KT)  # indicated airspeed, for Φ1
         elif e[8] and "alt_geom" in e[8]:
             assert row["alt_geometric"] == pytest.approx(e[8]["alt_geom"] * FT)  # from the details object
         else:
             assert np.isnan(row["alt_geometric"])
     assert trace.meta["leg_starts"] == [1]
+    nine = [i for i, e in enumerate(entries) if len(e) == 9]
+    assert nine and data["airspeed"].iloc[nine].isna().all()  # the older layout has no IAS: unknown, not 0
+
+
+def test_phi1_is_judged_on_the_indicated_airspeed(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "r.json"
+    subprocess.run([sys.executable, "-m", "specmon", "check", str(PLAIN), "--vso", "108kt", "--quiet",
+                    "--json", str(out)], cwd=ROOT, check=False, capture_output=True, text=True)
+    report = json.loads(out.read_text())
+    approach = report["flights"][0]["approaches"][0]
+    assert approach["airspeed_basis"] == "airspeed"
+    assert "Φ1 judged on the logged airspeed where a sample has one (61 of 68)" in " ".join(approach["notes"])
 
 
 def test_ground_altitude_marks_on_ground_with_altitude_unknown():

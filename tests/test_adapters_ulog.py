@@ -45,6 +45,11 @@ def test_fixture_reads_with_every_topic(trace):
     assert np.all(np.diff(d["time"]) > 0)
 
 
+def test_airspeed_is_the_indicated_one_where_the_log_has_it(trace):
+    # V_so is an indicated speed: PX4's indicated field is preferred over its true airspeed
+    assert trace.meta["airspeed_note"] == "airspeed = airspeed_validated.indicated_airspeed_m_s"
+
+
 def test_fixture_matches_the_tlog_it_was_made_from(trace):
     if not TLOG.is_file():
         pytest.skip(f"real MAVLink data absent: {TLOG}")
