@@ -43,3 +43,44 @@ def test_errors_after_the_violation_are_not_evidence():
     before = perception_excursions(out.trace, until_t=24.0)  # the bias starts at x < 800 m, t ≈ 24.05 s
     assert before == []
     assert [e.state for e in perception_excursions(out.trace)] == ["h"]
+
+
+# --- perception budgets: the paper's, a user's, or those a Table 2 campaign measured here ---
+
+def test_budgets_paper_and_written_out():
+    from sim.falsify.diagnose import PAPER_BUDGETS, load_budgets
+
+    assert load_budgets("paper")[0] == PAPER_BUDGETS
+    budgets, notes = load_budgets("y=2, x=20%, phi=1")
+    assert budgets == {"y": (2.0, False), "x": (pytest.approx(0.2), True), "phi": (1.0, False)}
+    assert notes == ["perception budgets: y 2 m, x 20 %, phi 1 °"]
+
+
+@pytest.mark.parametrize("text,message", [
+    ("z=1", "unknown state 'z'"), ("y=abc", "y: 'abc' is not a number"), ("y=-1", "must be positive"),
+    ("no/such/dir", "expected 'paper', STATE=BOUND"),
+])
+def test_budget_mistakes_are_one_line_errors(text, message):
+    from sim.falsify.diagnose import load_budgets
+    from specmon.errors import InputError
+
+    with pytest.raises(InputError, match=message):
+        load_budgets(text)
+
+
+def test_budgets_from_a_table2_campaign_are_its_tolerable_levels(tmp_path):
+    from sim.falsify import campaign_from_dict, run_campaign
+    from sim.falsify.diagnose import load_budgets
+
+    c = campaign_from_dict({"name": "t2-mini", "kind": "sweep", "sweep": {"samples": 1, "levels": {
+        "noise.theta": [0.5, 20.0], "noise.u": [1.0]}}})
+    run_campaign(c, tmp_path)
+    budgets, notes = load_budgets(str(tmp_path))
+    # θ: 0.5° passes and 20° breaks Φ3 (tests/test_sim_table2.py); u never fails at 1 m/s
+    assert budgets == {"theta": (0.5, False), "u": (1.0, False)}
+    assert "theta 0.5 °" in notes[0]
+    # a diagnosis with these budgets judges the errors against them
+    req = RunRequest(0, {"bias.theta": 1.0}, keep_trace="always", early_stop=False)
+    out = evaluate(req)
+    assert [e.state for e in perception_excursions(out.trace, budgets)] == ["theta"]
+    assert perception_excursions(out.trace) == []  # within the paper's 6°

@@ -38,6 +38,79 @@ PAPER_BUDGETS: dict[str, tuple[float, bool]] = {
     "x": (0.15, True), "h": (0.16, True), "theta": (6.0, False),
 }
 UNITS = {"u": "m/s", "y": "m", "phi": "°", "psi": "°", "x": "m", "h": "m", "theta": "°", "q": "°/s"}
+RELATIVE = {"x", "h"}  # budgets that are fractions of |x| and of the height, as Table 2 writes them
+
+
+def load_budgets(text: str) -> tuple[dict[str, tuple[float, bool]], list[str]]:
+    """Perception budgets for the diagnosis, and notes on how they were found.
+
+    ``paper`` (Table 2 of the paper); ``STATE=BOUND,...`` (``x`` and ``h`` as fractions or
+    ``20%``); or the directory (or ``runs.jsonl``) of a Table 2 campaign run here
+    (``specmon falsify table2-truth``): each state's budget is the largest noise level whose
+    runs all satisfied Φ, with every smaller level also passing.
+    """
+    from pathlib import Path
+
+    from specmon.errors import InputError
+
+    text = text.strip()
+    if text == "paper":
+        return dict(PAPER_BUDGETS), ["perception budgets: the paper's Table 2"]
+    path = Path(text)
+    if path.is_dir() or path.suffix == ".jsonl" or not ("=" in text):
+        record = path / "runs.jsonl" if path.is_dir() else path
+        if not record.is_file():
+            raise InputError("expected 'paper', STATE=BOUND,... or a Table 2 campaign's directory",
+                             text, "--budgets")
+        return _budgets_from_record(record)
+    budgets = {}
+    for item in filter(None, (i.strip() for i in text.split(","))):
+        state, _, bound = item.partition("=")
+        state = state.strip()
+        if state not in UNITS:
+            raise InputError(f"unknown state {state!r}; known: {', '.join(UNITS)}", text, "--budgets")
+        bound = bound.strip()
+        try:
+            value = float(bound[:-1]) / 100 if bound.endswith("%") else float(bound)
+        except ValueError:
+            raise InputError(f"{state}: {bound!r} is not a number", text, "--budgets") from None
+        if not value > 0:
+            raise InputError(f"{state}: the budget must be positive", text, "--budgets")
+        budgets[state] = (value, state in RELATIVE)
+    return budgets, ["perception budgets: " + ", ".join(
+        f"{k} {v * 100:g} %" if rel else f"{k} {v:g} {UNITS[k]}" for k, (v, rel) in budgets.items())]
+
+
+def _budgets_from_record(record) -> tuple[dict[str, tuple[float, bool]], list[str]]:
+    from collections import defaultdict
+
+    from specmon.errors import InputError
+
+    from .record import read_record
+
+    runs = read_record(record)
+    levels: dict[str, dict[float, bool]] = defaultdict(dict)  # state -> level -> any run falsified
+    for r in runs.values():
+        for name, value in r.params.items():
+            if name.startswith("noise.") and isinstance(value, (int, float)) and not r.error:
+                state = name.split(".", 1)[1]
+                levels[state][float(value)] = levels[state].get(float(value), False) or bool(r.falsified)
+    if not levels:
+        raise InputError("no noise.STATE runs in this record: not a Table 2 campaign", str(record))
+    budgets, notes = {}, []
+    for state in sorted(levels):
+        tolerable = None
+        for level in sorted(levels[state]):
+            if levels[state][level]:
+                break
+            tolerable = level
+        if tolerable is None:
+            notes.append(f"{state}: fails at the smallest level tried ({min(levels[state]):g}); left out")
+        elif state in UNITS:
+            budgets[state] = (tolerable, state in RELATIVE)
+    notes.insert(0, f"perception budgets from {record}: " + ", ".join(
+        f"{k} {v * 100:g} %" if rel else f"{k} {v:g} {UNITS[k]}" for k, (v, rel) in budgets.items()))
+    return budgets, notes
 
 
 @dataclass

@@ -76,6 +76,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     o.add_argument("--restart", action="store_true", help="ignore the record in --out and start afresh")
     o.add_argument("--no-diagnose", action="store_true", help="skip the root-cause diagnosis of counterexamples")
     o.add_argument("--diagnose-limit", type=int, default=20, metavar="N", help="diagnose at most N (default 20)")
+    o.add_argument("--budgets", default="paper", metavar="SOURCE",
+                   help="perception budgets for the diagnosis: 'paper' (its Table 2, the default), "
+                        "STATE=BOUND,... (x and h as fractions or 20%%), or the --out directory of a "
+                        "Table 2 campaign run here (its tolerable noise per state)")
     o.add_argument("--html", type=Path, metavar="FILE", help="campaign report (default OUT/report.html)")
     o.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     return p
@@ -186,7 +190,10 @@ def run(args) -> int:
     from sim.falsify.campaign import run_campaign
     from sim.falsify.execute import make_executor
 
+    from sim.falsify.diagnose import load_budgets
+
     campaign = campaign_of(args)
+    budgets = None if args.no_diagnose else load_budgets(args.budgets)  # a mistake is told before any run
     out = args.out or Path(f"falsify-{campaign.name}")
     total = campaign.budget if campaign.kind == "search" else min(
         campaign.budget, sum(len(v) for v in campaign.sweep_levels.values()) * campaign.sweep_samples)
@@ -200,11 +207,11 @@ def run(args) -> int:
     finally:
         bar.close()
         executor.close()
-    report(result, out, args)
+    report(result, out, args, budgets)
     return 1 if any(r.falsified for r in result.records) else 0
 
 
-def report(result, out: Path, args) -> None:
+def report(result, out: Path, args, budgets=None) -> None:
     from sim.falsify.diagnose import diagnose, spread
     from sim.falsify.evaluate import request_of_file
     from sim.falsify.figures import acceptable_region, robustness_figure, satisfaction_figure
@@ -247,13 +254,16 @@ def report(result, out: Path, args) -> None:
                      if paper else ""))
         print(f"figure: {fig}")
     diagnoses = {}
-    if not args.no_diagnose:
+    if not args.no_diagnose and result.counterexamples:
+        budgets, notes = budgets or load_budgets(args.budgets)
+        for note in notes:
+            print(note)
         for index, path in sorted(result.counterexamples.items())[: args.diagnose_limit]:
             from adapters.native import read
 
             request = request_of_file(path)
             record = next(r for r in result.records if r.index == index)
-            diagnoses[index] = diagnose(read(str(path)), record, request)
+            diagnoses[index] = diagnose(read(str(path)), record, request, budgets)
         if diagnoses:
             print("causes: " + ", ".join(f"{k} {n}" for k, n in spread(list(diagnoses.values())).items() if n))
     html = args.html or out / "report.html"
