@@ -212,7 +212,7 @@ def run(args) -> int:
 
 
 def report(result, out: Path, args, budgets=None) -> None:
-    from sim.falsify.diagnose import diagnose, spread
+    from sim.falsify.diagnose import diagnose, load_budgets, spread
     from sim.falsify.evaluate import request_of_file
     from sim.falsify.figures import acceptable_region, robustness_figure, satisfaction_figure
     from sim.falsify.report import write_campaign_html
