@@ -140,15 +140,15 @@ class Airframe:
 
     # --- starting a run --------------------------------------------------------------------
     def start(self, runway: Runway, x: float, y: float, h: float, speed_ms: float,
-              gamma_deg: float, config: Configuration, wind: Wind, seed: int) -> Trim:
+              gamma_deg: float, config: Configuration, wind: Wind, seed: int, dpsi_deg: float = 0.0) -> Trim:
         """Place the aircraft at (x, y, h) of ``runway``'s frame, heading down the runway
-        axis, descending at ``gamma_deg`` at ``speed_ms``, and trim it there (JSBSim's full
-        trim, ``simulation/do_simple_trim = 1``)."""
+        axis (``dpsi_deg`` off it, positive nose right), descending at ``gamma_deg`` at
+        ``speed_ms``, and trim it there (JSBSim's full trim, ``simulation/do_simple_trim = 1``)."""
         # some models print while their systems start (the 737's UDP input socket, ...)
         with quiet_stdio():
-            return self._start(runway, x, y, h, speed_ms, gamma_deg, config, wind, seed)
+            return self._start(runway, x, y, h, speed_ms, gamma_deg, config, wind, seed, dpsi_deg)
 
-    def _start(self, runway, x, y, h, speed_ms, gamma_deg, config, wind, seed) -> Trim:
+    def _start(self, runway, x, y, h, speed_ms, gamma_deg, config, wind, seed, dpsi_deg=0.0) -> Trim:
         from .glideslope import to_geodetic
 
         fdm = self.fdm
@@ -159,7 +159,7 @@ class Airframe:
         fdm["ic/lat-geod-deg"] = lat
         fdm["ic/long-gc-deg"] = lon
         fdm["ic/h-sl-ft"] = (runway.elevation_m + h) / FT
-        fdm["ic/psi-true-deg"] = runway.heading_deg
+        fdm["ic/psi-true-deg"] = (runway.heading_deg + dpsi_deg) % 360.0
         fdm["ic/vt-fps"] = speed_ms / FPS
         fdm["ic/gamma-deg"] = gamma_deg
         self._set_wind(Wind())

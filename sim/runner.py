@@ -40,6 +40,7 @@ class Scenario:
     x_far: float = 2000.0  # m, start on the glideslope this far out
     dy: float = 0.0  # m, initial lateral deviation at x_far (positive left)
     dh: float = 0.0  # m, initial height deviation at x_far (positive high)
+    dpsi: float = 0.0  # deg, initial heading off the runway's (positive nose right, as ψ)
     tch_m: float = KARB_TCH_M
     gamma_deg: float = 3.0
     speed_ms: float = 50.0  # the approach speed: u_des, and the trim speed
@@ -135,7 +136,7 @@ def run_approach(scenario: Scenario, source: StateSource | None = None,
     path = Glidepath(tch_m=scenario.tch_m, gamma_deg=scenario.gamma_deg)
     h0 = float(path.height(scenario.x_far)) + scenario.dh
     trim = air.start(runway, scenario.x_far, scenario.dy, h0, scenario.speed_ms,
-                     -scenario.gamma_deg, scenario.config, scenario.wind, scenario.seed)
+                     -scenario.gamma_deg, scenario.config, scenario.wind, scenario.seed, scenario.dpsi)
     autoland = Autoland.for_trim(path, trim, scenario.lateral, scenario.longitudinal)
     source.reset(runway, scenario.seed)
     for hook in hooks:

@@ -112,3 +112,14 @@ def test_the_package_exposes_the_function_api():
 
     assert sim.run_approach is run_approach and sim.Scenario is Scenario
     assert sim.NoisySource is NoisySource
+
+
+def test_an_initial_heading_deviation_starts_the_aircraft_off_the_runway_heading():
+    # 10° nose right at x_far: the track drifts right (y < 0) before the lateral loop turns it back
+    r = run_approach(Scenario(x_far=1200.0, dpsi=10.0, timeout_s=6.0))
+    d = r.trace.data
+    off = d["psi"] - r.trace.runway.heading_deg  # the trace's ψ is the true heading
+    assert off.iloc[0] == pytest.approx(10.0, abs=0.5)
+    assert d["y"].iloc[int(np.argmax(d["time"] > 2.0))] < -2.0
+    assert off.min() < -2.0  # the lateral loop turns it back through the runway heading
+    assert r.trace.meta["scenario"]["dpsi"] == 10.0

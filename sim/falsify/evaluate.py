@@ -117,7 +117,7 @@ def build_scenario(params: Mapping[str, Any], h_f: float):
     from ..controllers import LateralGains, LongitudinalGains
     from ..runner import Scenario
 
-    kw = {k: params[k] for k in ("dy", "dh", "x_far", "speed_ms", "gamma_deg", "timeout_s") if k in params}
+    kw = {k: params[k] for k in ("dy", "dh", "dpsi", "x_far", "speed_ms", "gamma_deg", "timeout_s") if k in params}
     if "seed" in params:
         kw["seed"] = int(params["seed"])
     wind = Wind(direction_deg=float(params.get("wind.direction_deg", 0.0)),

@@ -19,7 +19,7 @@ A campaign file is TOML (examples in ``sim/falsify/campaigns/``)::
     "noise.y" = 2.0
 
 Parameter names (:data:`KNOWN`): the scenario's initial deviations and conditions (``dy``,
-``dh``, ``x_far``, ``speed_ms``, ``gamma_deg``, ``seed``), the wind (``wind.direction_deg``,
+``dh``, ``dpsi`` (heading, °), ``x_far``, ``speed_ms``, ``gamma_deg``, ``seed``), the wind (``wind.direction_deg``,
 ``wind.speed_ms``, ``wind.turbulence``), the controllers' gains (``lateral.k_y_p``, ...: a
 planted controller fault), bounded noise per state with truth in the loop (``noise.STATE``:
 absolute in the state's unit, except ``noise.x`` and ``noise.h``, fractions of x and of the
@@ -48,7 +48,7 @@ from specmon.errors import InputError
 from ..controllers import LateralGains, LongitudinalGains
 from ..seam import CONTROL_STATES
 
-SCENARIO_PARAMS = ("dy", "dh", "x_far", "speed_ms", "gamma_deg", "seed", "timeout_s")
+SCENARIO_PARAMS = ("dy", "dh", "dpsi", "x_far", "speed_ms", "gamma_deg", "seed", "timeout_s")
 WIND_PARAMS = ("wind.direction_deg", "wind.speed_ms", "wind.turbulence")
 TURBULENCE = ("none", "light", "moderate", "severe")
 NOISE_MODES = ("piecewise", "sampled")
@@ -211,7 +211,7 @@ def check_name(name: str, where: str, origin: str) -> None:
     if name not in KNOWN:
         near = [k for k in KNOWN if k.split(".")[-1] == name.split(".")[-1] or k.startswith(name.split(".")[0] + ".")]
         hint = f"; did you mean {', '.join(near[:6])}?" if near else ""
-        raise InputError(f"unknown parameter {name!r}{hint} (known: dy, dh, x_far, speed_ms, gamma_deg, seed, "
+        raise InputError(f"unknown parameter {name!r}{hint} (known: dy, dh, dpsi, x_far, speed_ms, gamma_deg, seed, "
                          "wind.*, lateral.*, longitudinal.*, noise.STATE, levels.STATE, bias.STATE, noise_mode, "
                          "noise_hold, camera.*)", origin, where)
 

@@ -24,6 +24,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="JSBSim aircraft (default c310, the Baron 58's stand-in)")
     p.add_argument("--dy", type=float, default=0.0, help="initial lateral deviation at x_far, m (+ left)")
     p.add_argument("--dh", type=float, default=0.0, help="initial height deviation at x_far, m (+ high)")
+    p.add_argument("--dpsi", type=float, default=0.0, help="initial heading off the runway's at x_far, deg (+ nose right)")
     p.add_argument("--x-far", type=float, default=2000.0, help="start distance before the threshold, m")
     p.add_argument("--speed", default="50m/s",
                    help="approach speed, the trim speed and u_des (default 50 m/s, the paper's; e.g. 70kt)")
@@ -135,7 +136,7 @@ def run(args) -> int:
     if not 0.0 < args.x_far <= 20000.0:
         raise InputError(f"x_far must be in (0, 20000] m, got {args.x_far:g}", "--x-far")
     scenario = Scenario(runway=args.runway, aircraft=args.aircraft, x_far=args.x_far, dy=args.dy, speed_ms=speed,
-                        dh=args.dh, seed=args.seed, wind=parse_wind(args.wind, args.turbulence),
+                        dh=args.dh, dpsi=args.dpsi, seed=args.seed, wind=parse_wind(args.wind, args.turbulence),
                         timeout_s=args.timeout, h_f=h_f)
     source = state_source(args)
     hooks = []
