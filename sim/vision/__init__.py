@@ -8,6 +8,7 @@
 * :mod:`.tracker`    Kalman filter on the landmark pixels, gating jumps;
 * :mod:`.pose`       PnP (SQPnP position, IPPE orientation), barometer height;
 * :mod:`.baro`       barometer delay and its compensation;
+* :mod:`.attitude`   the vision attitude fused with the rate gyros (a Kalman filter per angle);
 * :mod:`.estimator`  the pipeline, one frame at a time;
 * :mod:`.source`     :class:`VisionStateSource`, the estimator behind the seam;
 * :mod:`.diagnostics`  Table 3 and the perception monitor; :mod:`.synthetic` a flight-model-

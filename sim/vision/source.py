@@ -5,7 +5,9 @@ and the barometer's delayed height), and at the camera's frame rate it renders t
 the tail camera sees from the true pose (as it was ``latency_s`` ago; frames may be lost)
 and runs the estimator on it.  The controllers get x, y, h, theta, phi, psi from vision
 (h from the delay-compensated barometer when ``use_baro``), u and q from the instruments,
-as in the paper.
+as in the paper.  The attitude is the vision attitude fused with the rate gyros
+(:mod:`.attitude`; ``fuse_gyros``, on by default: roll error over the final 800 m 0.071 ±
+0.078° → 0.010 ± 0.008°), predicted on the gyros between frames and through lost ones.
 
 Engagement: the paper's landmarks are defined below 800 m (§II.A), so above
 ``engage_x_m`` the source passes the instruments through (a GPS/ILS-coupled phase;
@@ -13,7 +15,8 @@ Engagement: the paper's landmarks are defined below 800 m (§II.A), so above
 seeding the best reference from the instruments' distance at that moment.
 
 When the runway is not in view (or not found), the estimate is ``valid=False``: the last
-good estimate is held, with x carried forward by the measured speed, and the confidence
+good estimate is held, with x carried forward by the measured speed (the attitude by the gyros when
+``fuse_gyros``), and the confidence
 decays with its age (time constant ``hold_tau_s``).  What to do then is the controllers'
 choice; the paper's system had no fallback (its failures with vision follow oscillations
 that take the runway out of view).
@@ -29,6 +32,7 @@ import numpy as np
 
 from ..camera import Camera, Disturbances, Pose
 from ..seam import AircraftState
+from .attitude import ANGLES, AttitudeConfig, AttitudeFilter, Gyro
 from .baro import BaroConfig, Barometer, DelayCompensator
 from .estimator import EstimatorConfig, VisionEstimator
 from .references import StackConfig, cached_scene, cached_stack
@@ -46,6 +50,9 @@ class VisionConfig:
     stack: StackConfig = field(default_factory=StackConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     baro: BaroConfig = field(default_factory=BaroConfig)
+    # attitude: the vision angles fused with the rate gyros (:mod:`.attitude`), or as they come
+    fuse_gyros: bool = True
+    attitude: AttitudeConfig = field(default_factory=AttitudeConfig)
 
 
 class VisionStateSource:
@@ -71,6 +78,9 @@ class VisionStateSource:
         self.rng_noise, self.rng_drop, rng_baro = (np.random.default_rng(s) for s in rng.integers(0, 2**32, 3))
         self.barometer = Barometer(cfg.baro, rng_baro)
         self.baro_kf = DelayCompensator(cfg.baro)
+        # drawn after the three above, so that adding it left their streams as they were
+        self.gyro = Gyro(cfg.attitude, np.random.default_rng(rng.integers(0, 2**32)))
+        self.attitude = AttitudeFilter(cfg.attitude)
         self.history: deque = deque()
         self.engaged = False
         self.next_frame_t = -math.inf
@@ -88,7 +98,8 @@ class VisionStateSource:
         out = {"camera": {"width": k.width, "height": k.height, "hfov_deg": k.hfov_deg,
                           "mount_position_m": list(m.position_m), "mount_pitch_deg": m.pitch_deg},
                "disturbances": {f: getattr(cfg.disturbances, f) for f in cfg.disturbances.__dataclass_fields__},
-               "use_baro": cfg.use_baro, "frame_rate_hz": cfg.frame_rate_hz, "engage_x_m": cfg.engage_x_m}
+               "use_baro": cfg.use_baro, "frame_rate_hz": cfg.frame_rate_hz, "engage_x_m": cfg.engage_x_m,
+               "fuse_gyros": cfg.fuse_gyros and list(cfg.attitude.angles)}
         if self.runway is not None:
             out |= {"frames": self.frames, "frames_dropped": self.dropped, "frames_invalid": self.invalid,
                     "references": len(self.stack)}
@@ -107,13 +118,22 @@ class VisionStateSource:
         self.history.append(truth)
         t_sample, z = self.barometer.read(t, truth.h)
         self.baro_kf.update(t_sample, z)
+        att, angles = self.attitude, (truth.phi, truth.theta, truth.psi)
+        gyro = self.gyro.read(truth.p, truth.q, truth.r)
+        if att.t is None:
+            att.reset(t, angles, gyro, cfg.attitude.instrument_std_deg)
+        else:
+            att.predict(t, gyro)
         if not self.engaged:
             if truth.x > cfg.engage_x_m:
+                # the instruments' attitude aligns the gyros (their biases) until vision engages
+                att.correct(t, angles, std_deg=cfg.attitude.instrument_std_deg)
                 return truth.with_(extra={"mode": "instruments"})
             self.engaged = True
             self.estimator.reset(x_hint=truth.x, prior=Pose.from_state(truth))
             self.last, self.last_t, self.last_good_t = Pose.from_state(truth), t, t
             self.next_frame_t = t
+            att.handover(angles, cfg.attitude.handover_std_deg)
         frame = False
         if t >= self.next_frame_t - 1e-9:
             # a camera slower than the control loop skips steps; a faster one is read once a step
@@ -138,6 +158,8 @@ class VisionStateSource:
         self.valid = est.valid
         if est.valid:
             self.last, self.last_t, self.last_good_t = est.pose, t, t
+            v = est.pose
+            self.attitude.correct(t_img, (v.phi, v.theta, v.psi), v.x)
         else:
             self.invalid += 1
 
@@ -157,5 +179,8 @@ class VisionStateSource:
                  "landmark_set": "" if est is None else est.landmark_set,
                  "inliers": 0 if est is None else est.inliers,
                  "reason": "" if est is None else est.reason}
-        return truth.with_(x=x, y=p.y, h=h, phi=p.phi, theta=p.theta, psi=p.psi,
+        att = {a: getattr(p, a) for a in ANGLES}
+        if cfg.fuse_gyros:
+            att |= {a: float(v) for a, v, f in zip(ANGLES, self.attitude.angles, self.attitude.fused) if f}
+        return truth.with_(x=x, y=p.y, h=h, **att,
                            valid=self.valid or est is None, confidence=float(conf), extra=extra)

@@ -34,9 +34,15 @@ def glidepath_states(runway, x0: float = 850.0, x1: float = -30.0, speed: float 
         t = i / rate_hz
         x = x0 - speed * t
         h = max(runway.tch_m + x * tan_g, 1.0) + pert.h_m * math.sin(t / 7)
+        phi, theta = pert.phi_deg * math.sin(t / 3), pert.theta0_deg + pert.theta_deg * math.sin(t / 4)
+        dphi, dtheta, dpsi = pert.phi_deg / 3 * math.cos(t / 3), pert.theta_deg / 4 * math.cos(t / 4), \
+            pert.psi_deg / 6 * math.cos(t / 6)
+        # the body rates that give these Euler-angle rates (what the gyros read)
+        sp, cp = math.sin(math.radians(phi)), math.cos(math.radians(phi))
+        st, ct = math.sin(math.radians(theta)), math.cos(math.radians(theta))
         yield AircraftState(t=t, x=x, y=pert.y_m * math.sin(t / 5), h=h, u=speed, v=0.0, w=speed * tan_g,
-                            phi=pert.phi_deg * math.sin(t / 3), theta=pert.theta0_deg + pert.theta_deg * math.sin(t / 4),
-                            psi=pert.psi_deg * math.sin(t / 6), q=pert.theta_deg / 4 * math.cos(t / 4))
+                            phi=phi, theta=theta, psi=pert.psi_deg * math.sin(t / 6),
+                            p=dphi - dpsi * st, q=dtheta * cp + dpsi * sp * ct, r=-dtheta * sp + dpsi * cp * ct)
 
 
 def fly(source, runway, seed: int = 0, **kw) -> pd.DataFrame:
