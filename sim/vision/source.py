@@ -15,11 +15,10 @@ Engagement: the paper's landmarks are defined below 800 m (§II.A), so above
 seeding the best reference from the instruments' distance at that moment.
 
 When the runway is not in view (or not found), the estimate is ``valid=False``: the last
-good estimate is held, with x carried forward by the measured speed (the attitude by the gyros when
-``fuse_gyros``), and the confidence
-decays with its age (time constant ``hold_tau_s``).  What to do then is the controllers'
-choice; the paper's system had no fallback (its failures with vision follow oscillations
-that take the runway out of view).
+good estimate is held, with x carried forward by the measured speed (the attitude by the
+gyros when ``fuse_gyros``), and the confidence decays with its age (time constant
+``hold_tau_s``).  What to do then is the controllers' choice; the paper's system had no
+fallback (its failures with vision follow oscillations that take the runway out of view).
 """
 
 from __future__ import annotations
