@@ -76,3 +76,17 @@ def test_a_record_of_another_campaign_is_refused(tmp_path):
 
     with pytest.raises(InputError, match="different campaign"):
         run_campaign(campaign_from_dict(CORNERS | {"budget": 2}), tmp_path)
+
+
+def test_a_vision_sweep_records_how_many_frames_gave_a_pose(tmp_path):
+    # σ 50 grey levels of sensor noise: SIFT finds no runway, every frame is without a pose;
+    # the record says so, rather than leaving a satisfied run to pass for the camera's success
+    c = campaign_from_dict({"name": "cam", "kind": "sweep", "source": "vision",
+                            "fixed": {"x_far": 850.0, "timeout_s": 3.0},
+                            "sweep": {"samples": 1, "levels": {"camera.noise_std": [0.0, 50.0]}}})
+    result = run_campaign(c, tmp_path)
+    clean, noisy = (r.perception for r in result.records)
+    assert clean["frames"] > 20 and clean["valid_share"] > 0.5  # a few lost just after vision takes over
+    assert noisy["frames"] == noisy["without_pose"] and noisy["valid_share"] == 0.0
+    (row,) = result.sweep
+    assert row["valid_share"] == {0.0: clean["valid_share"], 50.0: 0.0}

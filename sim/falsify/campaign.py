@@ -217,9 +217,13 @@ def _sweep(runner: _Runner, c: Campaign) -> list[dict]:
     rows = []
     for name, levels in c.sweep_levels.items():
         t0, first_index = time.perf_counter(), runner.next_index
-        tolerable, failing, failed_specs = None, None, set()
+        tolerable, failing, failed_specs, valid = None, None, set(), {}
         for level in levels:
-            hits = _sweep_level(runner, c, name, level)
+            runs = _sweep_level(runner, c, name, level)
+            shares = [r.perception["valid_share"] for r in runs if (r.perception or {}).get("valid_share") is not None]
+            if shares:  # with vision in the loop: how much of the approach the camera gave a pose
+                valid[level] = min(shares)
+            hits = [r for r in runs if r.falsified]
             if hits:
                 failing = level
                 failed_specs = {k for r in hits for k, s in r.statuses.items() if s == "violated" and k != "phi"}
@@ -229,6 +233,7 @@ def _sweep(runner: _Runner, c: Campaign) -> list[dict]:
                 break
         rows.append({"parameter": name, "tolerable": tolerable, "failing": failing,
                      "failed_specs": sorted(failed_specs), "runs": runner.next_index - first_index,
+                     "valid_share": valid,
                      "wall_s": time.perf_counter() - t0, "complete": failing is not None or not runner.stop})
         if runner.stop == "budget":
             break
@@ -252,13 +257,13 @@ def _sweep_level(runner: _Runner, c: Campaign, name: str, level) -> list[RunReco
             METHODS[c.method](evaluate, space, c.sweep_samples, c.seed, grid_steps=c.grid_steps)
         except SearchStop:
             pass
-        return [runner.records[i] for i in range(start, runner.next_index) if runner.records[i].falsified]
+        return [runner.records[i] for i in range(start, runner.next_index)]
     start = runner.next_index
     try:
         runner.evaluate_values([{**base, "seed": s} for s in range(c.sweep_samples)])
     except SearchStop:
         pass
-    return [runner.records[i] for i in range(start, runner.next_index) if runner.records[i].falsified]
+    return [runner.records[i] for i in range(start, runner.next_index)]
 
 
 class _SweepBudget:

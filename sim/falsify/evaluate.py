@@ -75,6 +75,8 @@ class RunRecord:
     first_violation: dict | None = None  # of the objective's specification: t, x, h, margin
     decided: list = field(default_factory=list)  # online decisions: id, status, t, x
     error: str = ""
+    # with vision in the loop: camera frames taken, dropped, and processed without a pose
+    perception: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return _jsonable(asdict(self))
@@ -208,7 +210,8 @@ def evaluate(request: RunRequest) -> Outcome:
         normalised=normalised, objective=objective, falsified=falsified, stop_reason=result.stop_reason,
         sim_s=result.sim_s, wall_s=time.perf_counter() - wall0,
         first_violation=(target.first_violation if target is not None else None),
-        decided=[{"id": c.id, "status": c.status, "t": c.t, "x": c.x} for c in hook.decided])
+        decided=[{"id": c.id, "status": c.status, "t": c.t, "x": c.x} for c in hook.decided],
+        perception=_frame_counts(source))
     record = RunRecord.from_dict(_jsonable(asdict(record)))  # what the record file will hold
     keep = request.keep_trace == "always" or (request.keep_trace == "falsified" and falsified)
     trace = None
@@ -218,6 +221,18 @@ def evaluate(request: RunRequest) -> Outcome:
         # (which always keeps its trace) writes the same file byte for byte
         trace.meta["falsify"] = {k: v for k, v in request.to_dict().items() if k != "keep_trace"}
     return Outcome(record, trace)
+
+
+def _frame_counts(source) -> dict:
+    """How much of the run the camera gave a pose: a loop that survives a disturbance on its
+    instruments alone (no valid frame) is not the camera's success, and the record says so."""
+    inner = getattr(source, "inner", source)
+    if not hasattr(inner, "frames"):
+        return {}
+    taken = inner.frames + inner.dropped
+    valid = inner.frames - inner.invalid
+    return {"frames": taken, "dropped": inner.dropped, "without_pose": inner.invalid,
+            "valid_share": valid / taken if taken else None}
 
 
 def objective_value(objective: str, verdicts) -> float:

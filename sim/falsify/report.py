@@ -67,9 +67,10 @@ def sweep_table(result: CampaignResult, paper: dict | None = None) -> str:
         ref = (paper or {}).get(row["parameter"], ("", ""))
         rows.append((row["parameter"], _fmt(row["tolerable"]) if row["tolerable"] is not None else "—",
                      _fmt(row["failing"]) if row["failing"] is not None else "none failed",
-                     ", ".join(row["failed_specs"]) or "—", ref[0], ref[1], row["runs"], f"{row['wall_s']:.0f} s"))
+                     ", ".join(row["failed_specs"]) or "—", ref[0], ref[1], row["runs"], f"{row['wall_s']:.0f} s",
+                     " ".join(f"{_fmt(k)}: {v * 100:.0f} %" for k, v in (row.get("valid_share") or {}).items())))
     return _table(rows, ("parameter", "tolerable (here)", "first failing", "fails", "paper", "paper fails",
-                         "runs", "wall"))
+                         "runs", "wall", "frames with a pose, per level (vision)"))
 
 
 def diagnosis_html(d: Diagnosis, cex: Path | None, base: Path) -> str:

@@ -211,6 +211,14 @@ def run(args) -> int:
     return 1 if any(r.falsified for r in result.records) else 0
 
 
+def _share_span(valid: dict) -> str:
+    """The lowest share of frames with a pose at the first and at the last level tried."""
+    if not valid:
+        return ""
+    shares = list(valid.values())
+    return f"{shares[0] * 100:.0f} % → {shares[-1] * 100:.0f} %"
+
+
 def report(result, out: Path, args, budgets=None) -> None:
     from sim.falsify.diagnose import diagnose, load_budgets, spread
     from sim.falsify.evaluate import request_of_file
@@ -231,12 +239,14 @@ def report(result, out: Path, args, budgets=None) -> None:
 
     paper_sweep = {f"noise.{k}": v for k, v in PAPER.items()}
     if result.sweep:
+        vision = any(row.get("valid_share") for row in result.sweep)
         print(f"  {'parameter':22s} {'tolerable':>9s} {'first failing':>13s}  {'fails':12s} {'paper':>18s} "
-              f"{'paper fails':>11s}  runs")
+              f"{'paper fails':>11s}  runs" + ("  frames with a pose, first → last level" if vision else ""))
     for row in result.sweep:
         paper, paper_spec = paper_sweep.get(row["parameter"], ("", ""))
         print(f"  {row['parameter']:22s} {row['tolerable']!s:>9s} {row['failing']!s:>13s}  "
-              f"{','.join(row['failed_specs']) or '—':12s} {paper:>18s} {paper_spec:>11s}  {row['runs']}"
+              f"{','.join(row['failed_specs']) or '—':12s} {paper:>18s} {paper_spec:>11s}  {row['runs']:>4}"
+              + (f"  {_share_span(row.get('valid_share') or {})}" if vision else "")
               + ("" if row["complete"] else " (budget spent)"))
     figures, region = [], None
     names = [p.name for p in c.space.parameters]
