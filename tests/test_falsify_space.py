@@ -69,3 +69,17 @@ def test_the_command_turns_a_bad_campaign_file_into_one_line_and_exit_2(tmp_path
     assert f"{f}:parameters.dy: empty range [10, -10]" in p.stderr
     p = subprocess.run([sys.executable, "-m", "specmon", "falsify", "--param", "dq=0:1"], capture_output=True, text=True)
     assert p.returncode == 2 and "unknown parameter 'dq'" in p.stderr
+
+
+def test_gyro_bias_and_noise_reach_the_vision_source():
+    from sim.falsify.evaluate import build_source
+
+    src = build_source("vision", {"gyro.bias_q": 0.05, "gyro.noise": 0.02})
+    assert src.config.attitude.gyro_bias_dps == (0.0, 0.05, 0.0)
+    assert src.config.attitude.gyro_noise_dps == 0.02
+    assert build_source("vision", {}).config.attitude.gyro_bias_dps == (0.0, 0.0, 0.0)  # exact by default
+
+
+def test_gyro_parameters_need_vision_in_the_loop():
+    with pytest.raises(InputError, match="gyro.noise is part of the vision loop"):
+        campaign_from_dict({"name": "g", "parameters": {"gyro.noise": [0.0, 0.1]}})

@@ -141,7 +141,8 @@ def build_source(source: str, params: Mapping[str, Any], x0: float = 800.0):
               for k, v in params.items() if k.startswith("noise.")}
     levels = {k.split(".", 1)[1]: list(v) for k, v in params.items() if k.startswith("levels.")}
     if source == "vision":
-        inner = vision_source({k.split(".", 1)[1]: v for k, v in params.items() if k.startswith("camera.")})
+        inner = vision_source({k.split(".", 1)[1]: v for k, v in params.items() if k.startswith("camera.")},
+                              {k.split(".", 1)[1]: float(v) for k, v in params.items() if k.startswith("gyro.")})
     elif bounds:
         inner = NoisySource(bounds, mode=str(params.get("noise_mode", "piecewise")),
                             hold_s=float(params.get("noise_hold", 1.0)), x0=x0, levels=levels or None)
@@ -151,14 +152,24 @@ def build_source(source: str, params: Mapping[str, Any], x0: float = 800.0):
     return BiasedSource(bias, inner, x0=x0) if bias else inner
 
 
-def vision_source(camera: Mapping[str, Any]):
-    """The vision estimator in the loop (sim/vision), with the camera disturbances."""
+def vision_source(camera: Mapping[str, Any], gyro: Mapping[str, float] | None = None):
+    """The vision estimator in the loop (sim/vision), with the camera disturbances and the
+    rate gyros' bias and noise."""
     try:
         from ..vision.source import VisionStateSource
     except ImportError as exc:
         raise InputError(f"the vision estimator is not available ({exc})", "source") from None
+    overrides = {}
+    if gyro:
+        from dataclasses import replace
+
+        from ..vision.attitude import AttitudeConfig
+
+        overrides["attitude"] = replace(
+            AttitudeConfig(), gyro_bias_dps=tuple(gyro.get(f"bias_{a}", 0.0) for a in "pqr"),
+            gyro_noise_dps=gyro.get("noise", 0.0))
     if not camera:
-        return VisionStateSource()
+        return VisionStateSource(**overrides)
     from ..camera import Disturbances
 
     kw = {k: float(v) for k, v in camera.items() if not k.startswith("misalignment_")}
@@ -168,7 +179,7 @@ def vision_source(camera: Mapping[str, Any]):
     unknown = set(kw) - set(CAMERA_PARAMS) - {"misalignment_deg"}
     if unknown:
         raise InputError(f"unknown camera disturbance(s) {', '.join(sorted(unknown))}", "camera")
-    return VisionStateSource(disturbances=Disturbances(**kw))
+    return VisionStateSource(disturbances=Disturbances(**kw), **overrides)
 
 
 def spec_values(spec_name: str):

@@ -27,7 +27,9 @@ height above touchdown as in the paper's Table 2), the noise kind (``noise_mode`
 piecewise | sampled, ``noise_hold`` s), the noise sequence itself (``levels.STATE``, ``count``
 control points in [−1, 1], what an optimiser chooses), a constant bias on what the
 controllers see (``bias.STATE``: a planted perception fault) and the camera disturbances
-with vision in the loop (``camera.FIELD`` of :class:`sim.camera.Disturbances`).
+with vision in the loop (``camera.FIELD`` of :class:`sim.camera.Disturbances`), and the rate
+gyros that carry the attitude between frames (``gyro.bias_p`` / ``bias_q`` / ``bias_r``,
+``gyro.noise``, deg/s; exact by default).
 
 Every searched parameter maps one or more coordinates of the unit cube [0, 1]^d, which is
 what the methods work in; :meth:`SearchSpace.values` maps a point back to named values.
@@ -56,6 +58,9 @@ NOISE_MODES = ("piecewise", "sampled")
 CAMERA_PARAMS = ("brightness", "contrast", "blur_px", "noise_std", "visibility_m", "glare",
                  "glare_radius", "latency_s", "drop_prob", "misalignment_roll", "misalignment_pitch",
                  "misalignment_yaw")
+#: the rate gyros that carry the attitude with vision in the loop: bias per axis and white
+#: noise, deg/s (``sim.vision.attitude.AttitudeConfig``; exact by default, as in the paper)
+GYRO_PARAMS = ("bias_p", "bias_q", "bias_r", "noise")
 #: noise bounds read as fractions, as the paper's Table 2 writes them (15 %·x, 16 %·(h − h_td))
 RELATIVE_NOISE = ("x", "h")
 CHOICES = {"wind.turbulence": TURBULENCE, "noise_mode": NOISE_MODES}
@@ -67,7 +72,7 @@ def known_parameters() -> tuple[str, ...]:
         f"longitudinal.{f.name}" for f in fields(LongitudinalGains) if f.name != "u_des")
     per_state = tuple(f"{kind}.{s}" for kind in ("noise", "levels", "bias") for s in CONTROL_STATES)
     return (SCENARIO_PARAMS + WIND_PARAMS + gains + per_state + ("noise_mode", "noise_hold")
-            + tuple(f"camera.{c}" for c in CAMERA_PARAMS))
+            + tuple(f"camera.{c}" for c in CAMERA_PARAMS) + tuple(f"gyro.{g}" for g in GYRO_PARAMS))
 
 
 KNOWN = known_parameters()
@@ -213,7 +218,7 @@ def check_name(name: str, where: str, origin: str) -> None:
         hint = f"; did you mean {', '.join(near[:6])}?" if near else ""
         raise InputError(f"unknown parameter {name!r}{hint} (known: dy, dh, dpsi, x_far, speed_ms, gamma_deg, seed, "
                          "wind.*, lateral.*, longitudinal.*, noise.STATE, levels.STATE, bias.STATE, noise_mode, "
-                         "noise_hold, camera.*)", origin, where)
+                         "noise_hold, camera.*, gyro.*)", origin, where)
 
 
 def parse_parameter(name: str, spec: Any, origin: str, where: str) -> Parameter:
@@ -334,9 +339,9 @@ def campaign_from_dict(doc: Mapping[str, Any], origin: str = "options") -> Campa
     if source not in SOURCES:
         raise InputError(f"source must be one of {', '.join(SOURCES)}, got {source!r}", origin, "source")
     names = {p.name for p in params} | set(fixed) | set(levels)
-    cams = sorted(n for n in names if n.startswith("camera."))
+    cams = sorted(n for n in names if n.startswith(("camera.", "gyro.")))
     if cams and source != "vision":
-        raise InputError(f"{cams[0]} disturbs the camera: it needs source = \"vision\"", origin, cams[0])
+        raise InputError(f"{cams[0]} is part of the vision loop: it needs source = \"vision\"", origin, cams[0])
     if source == "vision" and any(n.startswith(("noise.", "levels.")) for n in names):
         raise InputError("noise perturbs the truth; with source = \"vision\" disturb the camera instead",
                          origin, "source")
