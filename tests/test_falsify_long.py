@@ -40,11 +40,13 @@ def test_table2_sweep_on_y_finds_a_tolerable_bound(tmp_path):
 
 def test_vision_in_the_loop_counterexample_is_diagnosed():
     pytest.importorskip("sim.vision.source")
-    # a camera mount 2° off in yaw: the estimate of y and psi is wrong, the truth run is fine
-    req = RunRequest(0, {"camera.misalignment_yaw": 2.0}, source="vision", keep_trace="always", early_stop=True)
+    # glare of 160 grey levels: frames after a gap move y at once and Φ2 fails (vision-camera
+    # sweep, docs/falsify.md); the truth run is fine.  (A 2° yaw misalignment failed before
+    # the attitude was fused with the gyros; it no longer does.)
+    req = RunRequest(0, {"camera.glare": 160.0}, source="vision", keep_trace="always", early_stop=True)
     out = evaluate(req)
     if not out.record.falsified:
-        pytest.fail(f"expected the misaligned camera to falsify Φ: {out.record.statuses}")
+        pytest.fail(f"expected the glare to falsify Φ: {out.record.statuses}")
     d = diagnose(out.trace, out.record, req)
     assert d.cause in ("perception", "both")
     assert d.counterfactual["statuses"]["phi"] == "satisfied"
