@@ -243,15 +243,12 @@ def _block_margins(bound, columns: dict):
                 np.minimum(m, np.subtract(hi, s), out=m)
         else:
             m = np.subtract(hi, s)
-        if m.shape != np.shape(s):
-            m = np.broadcast_to(m, np.shape(s)).astype(float)
         width = (hi - lo) if lo is not None and hi is not None else np.abs(hi if hi is not None else lo)
         if np.ndim(width) == 0:  # constant bounds: one division, no mask
             n = m / width if width > 0 else np.full(m.shape, np.nan)
         else:
             unusable = ~(width > 0)  # zero, negative or NaN width: no normalised margin
-            n = np.divide(m, width, out=width if width.flags.writeable and width is not lo and width is not hi
-                          else None)
+            n = np.divide(m, width, out=width)  # width is always a fresh array here
             if unusable.any():
                 n[unusable] = np.nan
         if margin is None:

@@ -23,12 +23,15 @@ verdict is unknown → **undetermined**.
 
 from __future__ import annotations
 
+from collections import defaultdict
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
 from specmon import signals as S
+from specmon.errors import InputError
 
 from .evaluate import RunRecord, RunRequest, evaluate
 
@@ -49,15 +52,11 @@ def load_budgets(text: str) -> tuple[dict[str, tuple[float, bool]], list[str]]:
     (``specmon falsify table2-truth``): each state's budget is the largest noise level whose
     runs all satisfied Φ, with every smaller level also passing.
     """
-    from pathlib import Path
-
-    from specmon.errors import InputError
-
     text = text.strip()
     if text == "paper":
         return dict(PAPER_BUDGETS), ["perception budgets: the paper's Table 2"]
     path = Path(text)
-    if path.is_dir() or path.suffix == ".jsonl" or not ("=" in text):
+    if path.is_dir() or path.suffix == ".jsonl" or "=" not in text:
         record = path / "runs.jsonl" if path.is_dir() else path
         if not record.is_file():
             raise InputError("expected 'paper', STATE=BOUND,... or a Table 2 campaign's directory",
@@ -77,15 +76,14 @@ def load_budgets(text: str) -> tuple[dict[str, tuple[float, bool]], list[str]]:
         if not value > 0:
             raise InputError(f"{state}: the budget must be positive", text, "--budgets")
         budgets[state] = (value, state in RELATIVE)
-    return budgets, ["perception budgets: " + ", ".join(
-        f"{k} {v * 100:g} %" if rel else f"{k} {v:g} {UNITS[k]}" for k, (v, rel) in budgets.items())]
+    return budgets, ["perception budgets: " + _describe(budgets)]
 
 
-def _budgets_from_record(record) -> tuple[dict[str, tuple[float, bool]], list[str]]:
-    from collections import defaultdict
+def _describe(budgets: Mapping[str, tuple[float, bool]]) -> str:
+    return ", ".join(f"{k} {v * 100:g} %" if rel else f"{k} {v:g} {UNITS[k]}" for k, (v, rel) in budgets.items())
 
-    from specmon.errors import InputError
 
+def _budgets_from_record(record: Path) -> tuple[dict[str, tuple[float, bool]], list[str]]:
     from .record import read_record
 
     runs = read_record(record)
@@ -108,8 +106,7 @@ def _budgets_from_record(record) -> tuple[dict[str, tuple[float, bool]], list[st
             notes.append(f"{state}: fails at the smallest level tried ({min(levels[state]):g}); left out")
         elif state in UNITS:
             budgets[state] = (tolerable, state in RELATIVE)
-    notes.insert(0, f"perception budgets from {record}: " + ", ".join(
-        f"{k} {v * 100:g} %" if rel else f"{k} {v:g} {UNITS[k]}" for k, (v, rel) in budgets.items()))
+    notes.insert(0, f"perception budgets from {record}: " + _describe(budgets))
     return budgets, notes
 
 

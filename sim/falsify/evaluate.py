@@ -28,7 +28,7 @@ from typing import Any, Mapping
 
 from specmon.errors import InputError
 
-from .space import CAMERA_PARAMS, RELATIVE_NOISE
+from .space import CAMERA_PARAMS, RELATIVE_NOISE, SCENARIO_PARAMS
 
 PERCEPTION_KEYS = ("noise.", "levels.", "bias.", "camera.", "noise_mode", "noise_hold")
 
@@ -119,7 +119,7 @@ def build_scenario(params: Mapping[str, Any], h_f: float):
     from ..controllers import LateralGains, LongitudinalGains
     from ..runner import Scenario
 
-    kw = {k: params[k] for k in ("dy", "dh", "dpsi", "x_far", "speed_ms", "gamma_deg", "timeout_s") if k in params}
+    kw = {k: params[k] for k in SCENARIO_PARAMS if k in params and k != "seed"}
     if "seed" in params:
         kw["seed"] = int(params["seed"])
     wind = Wind(direction_deg=float(params.get("wind.direction_deg", 0.0)),
@@ -161,8 +161,6 @@ def vision_source(camera: Mapping[str, Any], gyro: Mapping[str, float] | None = 
         raise InputError(f"the vision estimator is not available ({exc})", "source") from None
     overrides = {}
     if gyro:
-        from dataclasses import replace
-
         from ..vision.attitude import AttitudeConfig
 
         overrides["attitude"] = replace(
