@@ -86,6 +86,57 @@ class Intervals(Sequence):
         return list, (self._list(),)
 
 
+class PerSample:
+    """A verdict's per-sample arrays, (margin, normalised margin, envelope), computed when
+    first read.  Plots and diagnostics read them; fleet runs and falsification runs read none.
+    Kept from the evaluation instead, 12–18 arrays per evaluation stay alive until the
+    verdicts go, and the memory they leave behind goes back to the OS and returns as page
+    faults: a third of an evaluation at 10⁴ samples (bench/bench_offline.py).  The recipe
+    evaluates the same operations in the same order, so the arrays are those the verdict
+    was judged on, bit for bit (tests/test_monitor.py)."""
+
+    __slots__ = ("_recipe", "_arrays")
+
+    def __init__(self, recipe=None, arrays: tuple | None = None):
+        self._recipe, self._arrays = recipe, arrays
+
+    def arrays(self) -> tuple:
+        if self._arrays is None:
+            self._arrays, self._recipe = self._recipe(), None
+        return self._arrays
+
+
+class _BoundArrays:
+    """Recipe of a bound specification's arrays (a class, not a closure: results pickle)."""
+
+    def __init__(self, spec: BoundSpec, columns: dict, values: dict):
+        self.spec, self.columns, self.values = spec, columns, values
+
+    def __call__(self) -> tuple:
+        margin, norm, (_, lo, hi) = spec_margins(self.spec, self.columns, self.values)
+        return margin, norm, (lo, hi)
+
+
+class _ConjunctionArrays:
+    """Recipe of Φ's arrays: the minimum of its conjuncts', folded in the evaluation's order;
+    all unknown (NaN) when a conjunct could not be evaluated."""
+
+    def __init__(self, conjuncts: list, n: int):
+        self.conjuncts, self.n = conjuncts, n
+
+    def __call__(self) -> tuple:
+        conj, nconj = np.full(self.n, np.inf), np.full(self.n, np.inf)
+        for v in self.conjuncts:
+            if v.per_sample is None:
+                conj.fill(np.nan)
+                nconj.fill(np.nan)
+                continue
+            m, nm, _ = v.per_sample.arrays()
+            np.minimum(conj, m, out=conj)
+            np.minimum(nconj, nm, out=nconj)
+        return conj, nconj, None
+
+
 @dataclass
 class Verdict:
     id: str
@@ -99,11 +150,22 @@ class Verdict:
     first_violation: dict | None = None  # {t, x, h, margin}
     intervals: Sequence[Interval] = field(default_factory=list)
     reason: str = ""  # why unknown, or a note on how it was judged
-    margin: np.ndarray | None = field(default=None, repr=False)  # per sample, for plots
-    normalised_margin: np.ndarray | None = field(default=None, repr=False)
     signal: str = ""  # the bounded signal (for plots)
-    # (lower, upper) per sample, or a number where the bound is constant
-    envelope: tuple[np.ndarray | float, np.ndarray | float] | None = field(default=None, repr=False)
+    per_sample: PerSample | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def margin(self) -> np.ndarray | None:
+        """Margin per sample of the window (for plots)."""
+        return self.per_sample.arrays()[0] if self.per_sample is not None else None
+
+    @property
+    def normalised_margin(self) -> np.ndarray | None:
+        return self.per_sample.arrays()[1] if self.per_sample is not None else None
+
+    @property
+    def envelope(self) -> tuple[np.ndarray | float, np.ndarray | float] | None:
+        """(lower, upper) bound per sample, or a number where the bound is constant."""
+        return self.per_sample.arrays()[2] if self.per_sample is not None else None
 
     def to_dict(self) -> dict:
         out = {k: getattr(self, k) for k in ("id", "name", "formula", "status", "robustness", "lower",
@@ -323,7 +385,7 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
         per_spec[sp.id], norms[sp.id] = margin, norm
         spread[sp.id] = window.h_uncertainty if S.H in sp.signals(set(values)) else 0.0
         verdicts.append(_judge(sp.id, sp.name, sp.formula, margin, norm, psi, extend, window, times, x, h,
-                               signal=env[0], envelope=(env[1], env[2]), invariant=True,
+                               signal=env[0], per_sample=PerSample(_BoundArrays(sp, cols, values)), invariant=True,
                                spread=spread[sp.id], psi_spread=psi_spread, window_end=window_end))
 
     if spec.formula is not None:
@@ -336,7 +398,8 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
         else:  # no datum spread: both ends are the margin itself (x ± 0.0 == x)
             conj_lo = conj_hi = conj
         phi = _judge(f.id, f.name, f.text, conj, nconj, psi, extend, window, times, x, h,
-                     bounds=(conj_lo, conj_hi), psi_spread=psi_spread, window_end=window_end)
+                     bounds=(conj_lo, conj_hi), psi_spread=psi_spread, window_end=window_end,
+                     per_sample=PerSample(_ConjunctionArrays([v for v in verdicts if v.id in conjuncts], n)))
         if f.signal in unavailable:
             phi.status, phi.reason = UNKNOWN, unavailable[f.signal]
         else:
@@ -364,7 +427,7 @@ def _columns(tr: Trace, spec: Spec) -> dict[str, np.ndarray]:
     return out
 
 
-def _judge(sid, name, formula, margin, norm, psi, extend, window, times, x, h, signal="", envelope=None,
+def _judge(sid, name, formula, margin, norm, psi, extend, window, times, x, h, signal="", per_sample=None,
            invariant=False, spread=0.0, psi_spread=0.0, bounds=None, window_end=None) -> Verdict:
     """``bounds`` (or ``margin ± spread``) are the margins at the two ends of what the data
     allow (the datum's uncertainty); the verdict is decided only when both ends agree."""
@@ -419,7 +482,7 @@ def _judge(sid, name, formula, margin, norm, psi, extend, window, times, x, h, s
     exact = lower == upper or (np.isfinite(lower) and np.isfinite(upper))
     return Verdict(sid, name, formula, status, value if exact else None, lower, upper,
                    worst_norm, first, intervals,
-                   "; ".join(reasons), margin, norm, signal, envelope)
+                   "; ".join(reasons), signal, per_sample)
 
 
 def _window_end(psi: np.ndarray | None, n: int) -> tuple[bool, int]:

@@ -45,7 +45,7 @@ from typing import Mapping, NamedTuple
 import numpy as np
 
 from . import signals as S
-from .monitor import SATISFIED, UNKNOWN, VIOLATED, Interval, Verdict, _status, spec_margins
+from .monitor import SATISFIED, UNKNOWN, VIOLATED, Interval, PerSample, Verdict, _status, spec_margins
 from .spec import _FUNCTIONS, BoundExpression, BoundSpec, Spec
 
 INF = math.inf
@@ -497,7 +497,7 @@ class OnlineMonitor:
             if it.spec is not None:
                 margin, norm, env = spec_margins(it.spec, cols, self.values)
                 per_spec[it.id], norms[it.id] = margin, norm
-                v.margin, v.normalised_margin, v.signal, v.envelope = margin, norm, env[0], (env[1], env[2])
+                v.signal, v.per_sample = env[0], PerSample(arrays=(margin, norm, (env[1], env[2])))
                 v.normalised = _finite_min(norm[:end])
             verdicts[it.id] = v
         out: list[Verdict] = []
@@ -507,7 +507,7 @@ class OnlineMonitor:
             conj, nconj = np.full(n, np.inf), np.full(n, np.inf)
             for cid in f.conjuncts:
                 conj, nconj = np.minimum(conj, per_spec[cid]), np.minimum(nconj, norms[cid])
-            phi.margin, phi.normalised_margin, phi.normalised = conj, nconj, _finite_min(nconj[:end])
+            phi.per_sample, phi.normalised = PerSample(arrays=(conj, nconj, None)), _finite_min(nconj[:end])
             if f.signal in self.unavailable:
                 phi.status, phi.reason = UNKNOWN, self.unavailable[f.signal]
             else:

@@ -91,7 +91,7 @@ def test_fleet_with_a_bad_file(tmp_path):
     lines = out.splitlines()
     assert "error" in next(line for line in lines if line.lstrip().startswith("bad.csv "))  # its row
     failed = next(f for f in doc["flights"] if f["status"] == "error")
-    assert f"bad.csv: {failed['error']}" in " ".join(out.split())  # the one-line error, after the table
+    assert f"bad.csv: {failed['error']}" in lines  # the one-line error, after the table, unwrapped
     assert ":line 2:" in failed["error"]
     for label in ("EJU186H", "VLG8018"):
         # file name (shortened to fit 80 columns), then the callsign

@@ -194,6 +194,44 @@ def test_violation_intervals_are_runs_of_negative_margin_and_survive_pickling():
     assert v.to_dict()["intervals"][1]["t_start"] == 3.0
 
 
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(complete_traces(), st.booleans())
+def test_per_sample_arrays_are_those_the_verdicts_were_judged_on(cols, v_so_known):
+    """The per-sample arrays are computed when first read, after the verdicts; they must be
+    the ones judged: each Φi's robustness is the minimum of its margin before h ≤ h_f, Φ's
+    margin is its conjuncts' minimum, and they read the same after pickling, before first use."""
+    import pickle
+
+    values = VALUES if v_so_known else {k: v for k, v in VALUES.items() if k != "V_so"}
+    verdicts = evaluate(window(cols), PAPER, values)
+    shipped = pickle.loads(pickle.dumps(verdicts))  # no array read yet: the recipe travels
+    by_id = {v.id: v for v in verdicts}
+    psi = VALUES["h_f"] - cols[S.H]
+    done = np.flatnonzero(psi >= 0)
+    end = int(done[0]) if len(done) else len(psi)
+    for sp in PAPER.specs:
+        v = by_id[sp.id]
+        if not v_so_known and sp.id == "phi1":
+            assert v.status == "unknown" and v.margin is None and v.envelope is None
+            continue
+        margin, norm, (_, lo, hi) = spec_margins(sp, cols, values)
+        assert np.array_equal(v.margin, margin) and np.array_equal(v.normalised_margin, norm, equal_nan=True)
+        assert all(np.array_equal(a, b) for a, b in zip(v.envelope, (lo, hi)))
+        if end:
+            assert v.robustness == margin[:end].min()
+    phi = by_id["phi"]
+    if v_so_known:
+        want = functools.reduce(np.minimum, [by_id[sp.id].margin for sp in PAPER.specs])
+        assert np.array_equal(phi.margin, want)
+    else:  # a conjunct without a margin leaves Φ's margin unknown at every sample
+        assert np.isnan(phi.margin).all()
+    for a, b in zip(verdicts, shipped):
+        assert (a.margin is None) == (b.margin is None)
+        if a.margin is not None:
+            assert np.array_equal(a.margin, b.margin, equal_nan=True)
+            assert np.array_equal(a.normalised_margin, b.normalised_margin, equal_nan=True)
+
+
 # --- the online monitor against rtamt's online monitor -------------------------------------
 
 

@@ -217,5 +217,5 @@ def render_fleet(results: list[FlightResult], console: Console | None = None) ->
     console = console or Console()
     console.print(fleet_table(results, console.width))
     if console.width < WIDE and any(_flight_error(r) for r in results):
-        console.print(fleet_errors(results))
+        console.print(fleet_errors(results), soft_wrap=True)  # one line per error, as grep wants it
     console.print(fleet_summary(results))
