@@ -50,25 +50,27 @@ class Interval(NamedTuple):
 
 
 class Intervals(Sequence):
-    """A verdict's violation intervals, built on first use from the runs' indices: a noisy
-    10⁴-sample trace has hundreds, while fleet and falsification runs read none of them.
-    Compares equal to the list of the same intervals; pickles as that list."""
+    """A verdict's violation intervals, found on first use from the verdict's margin (itself
+    computed when first read, see :class:`PerSample`): a noisy 10⁴-sample trace has hundreds,
+    while fleet and falsification runs read none of them.  Compares equal to the list of the
+    same intervals; pickles as that list."""
 
-    __slots__ = ("_runs", "_items")
+    __slots__ = ("_source", "_items")
 
-    def __init__(self, starts: np.ndarray, stops: np.ndarray, worst: np.ndarray, times, x: np.ndarray | None):
-        self._runs = (starts, stops, worst, times, x)
+    def __init__(self, margin, times, x: np.ndarray | None):
+        """``margin()``: the judged samples' margins; ``times()``: their times."""
+        self._source = (margin, times, x)
         self._items: list[Interval] | None = None
 
     def _list(self) -> list[Interval]:
         if self._items is None:
-            starts, stops, worst, times, x = self._runs
-            self._items = _interval_list(starts, stops, worst, times(), x)
-            self._runs = None
+            margin, times, x = self._source
+            self._items = _intervals(margin(), times(), x)
+            self._source = None
         return self._items
 
     def __len__(self) -> int:
-        return len(self._items) if self._items is not None else len(self._runs[0])
+        return len(self._list())
 
     def __getitem__(self, i):
         return self._list()[i]
@@ -251,41 +253,43 @@ class Window:
 BLOCK = 1 << 15  # samples per block: the temporaries of the bound expressions stay in the CPU cache
 
 
-def spec_margins(spec: BoundSpec, columns: dict, values: dict, fold=None):
+def spec_margins(spec: BoundSpec, columns: dict, values: dict, fold: np.ndarray | None = None):
     """Per-sample margin, normalised margin, bounded signal and envelope of a bound spec.
 
     Long traces are evaluated in blocks of ``BLOCK`` samples (elementwise, so the values are
     the same): on a 10⁶-sample trace this is several times faster than whole-array temporaries,
-    which spill out of the cache (bench/bench_offline.py).  ``fold``: arrays (conjunction,
-    normalised conjunction) lowered in place to this spec's margins, block by block."""
-    bound = [(b.signal, b.lower.bind(values) if b.lower is not None else None,
-              b.upper.bind(values) if b.upper is not None else None) for b in spec.bounds]
-    n = len(columns[spec.bounds[0].signal])
+    which spill out of the cache (bench/bench_offline.py).  ``fold``: an array (the
+    conjunction's margin) lowered in place to this spec's margins, block by block."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        if n <= BLOCK:
-            out = _block_margins(bound, columns)
-            if fold is not None:
-                np.minimum(fold[0], out[0], out=fold[0])
-                np.minimum(fold[1], out[1], out=fold[1])
-            return out
-        margin, norm = np.empty(n), np.empty(n)
-        env_lo = env_hi = None
-        for a in range(0, n, BLOCK):
-            part = {k: v[a:a + BLOCK] for k, v in columns.items()}
-            m, nm, (sig, lo, hi) = _block_margins(bound, part)
-            margin[a:a + BLOCK], norm[a:a + BLOCK] = m, nm
-            if fold is not None:  # while the block is in the cache
-                c, nc = fold[0][a:a + BLOCK], fold[1][a:a + BLOCK]
-                np.minimum(c, m, out=c)
-                np.minimum(nc, nm, out=nc)
-            if env_lo is None:
-                env_lo = np.empty(n) if np.ndim(lo) else lo
-                env_hi = np.empty(n) if np.ndim(hi) else hi
-            if np.ndim(lo):
-                env_lo[a:a + BLOCK] = lo
-            if np.ndim(hi):
-                env_hi[a:a + BLOCK] = hi
-        return margin, norm, (sig, env_lo, env_hi)
+        return _spec_margins(spec, columns, values, fold)
+
+
+def _spec_margins(spec: BoundSpec, columns: dict, values: dict, fold: np.ndarray | None):
+    """:func:`spec_margins`, the caller holding ``np.errstate`` for the divisions."""
+    bound = spec.bind(values)
+    n = len(columns[bound[0][0]])
+    if n <= BLOCK:
+        out = _block_margins(bound, columns)
+        if fold is not None:
+            np.minimum(fold, out[0], out=fold)
+        return out
+    margin, norm = np.empty(n), np.empty(n)
+    env_lo = env_hi = None
+    for a in range(0, n, BLOCK):
+        part = {k: v[a:a + BLOCK] for k, v in columns.items()}
+        m, nm, (sig, lo, hi) = _block_margins(bound, part)
+        margin[a:a + BLOCK], norm[a:a + BLOCK] = m, nm
+        if fold is not None:  # while the block is in the cache
+            c = fold[a:a + BLOCK]
+            np.minimum(c, m, out=c)
+        if env_lo is None:
+            env_lo = np.empty(n) if np.ndim(lo) else lo
+            env_hi = np.empty(n) if np.ndim(hi) else hi
+        if np.ndim(lo):
+            env_lo[a:a + BLOCK] = lo
+        if np.ndim(hi):
+            env_hi[a:a + BLOCK] = hi
+    return margin, norm, (sig, env_lo, env_hi)
 
 
 def _block_margins(bound, columns: dict):
@@ -332,7 +336,7 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
     unavailable = dict(unavailable or {})
     tr = window.trace
     n = len(tr)
-    cols = _columns(tr, spec)
+    cols = _columns(tr, spec, values)
     times = cache(lambda: tr.t)  # read from the frame only when a violation needs a time
     x, h = cols.get(S.X), cols.get(S.H)
     missing_params = spec.missing(values)
@@ -357,36 +361,41 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
         out = np.insert(a, gap_rows, np.nan) if len(gap_rows) else a
         return np.append(out, np.nan) if window.open_end else out
 
-    window_end = _window_end(psi, n)  # shared by the six verdicts
+    reached, end = _window_end(psi, n)
+    # what the six verdicts share; the window's end (h ≤ h_f) is taken on the nominal datum,
+    # only the bounds on h widen (psi_spread 0)
+    ctx = _Judging(window, psi, extend, times, x, h, reached, end, 0.0,
+                   incomplete=bool(window.unknown_after[:end].any()) or (window.open_end and end == n))
     verdicts: list[Verdict] = []
     spread: dict[str, float] = {}
-    # the window's end (h ≤ h_f) is taken on the nominal datum; only the bounds on h widen
-    psi_spread = 0.0
     per_spec: dict[str, np.ndarray] = {}
     norms: dict[str, np.ndarray] = {}
     conjuncts = set(spec.formula.conjuncts) if spec.formula is not None else set()
     # Φ's margin, the minimum of its conjuncts' (NaN propagates: unknown stays unknown)
-    conj, nconj = (np.full(n, np.inf), np.full(n, np.inf)) if spec.formula is not None else (None, None)
-    for sp in spec.specs:
-        needs = {b.signal for b in sp.bounds} | (sp.parameters() - set(values))
-        blockers = [unavailable[k] for k in sorted(needs) if k in unavailable]
-        absent = [k for k in sorted(needs) if k not in cols and k not in unavailable]
-        if absent:
-            blockers.append(f"no signal {', '.join(absent)} in the data")
-        if blockers:
-            verdicts.append(Verdict(sp.id, sp.name, sp.formula, UNKNOWN, None, reason="; ".join(blockers)))
-            per_spec[sp.id] = np.full(n, np.nan)
-            norms[sp.id] = np.full(n, np.nan)
-            if sp.id in conjuncts:
-                conj.fill(np.nan)
-                nconj.fill(np.nan)
-            continue
-        margin, norm, env = spec_margins(sp, cols, values, fold=(conj, nconj) if sp.id in conjuncts else None)
-        per_spec[sp.id], norms[sp.id] = margin, norm
-        spread[sp.id] = window.h_uncertainty if S.H in sp.signals(set(values)) else 0.0
-        verdicts.append(_judge(sp.id, sp.name, sp.formula, margin, norm, psi, extend, window, times, x, h,
-                               signal=env[0], per_sample=PerSample(_BoundArrays(sp, cols, values)), invariant=True,
-                               spread=spread[sp.id], psi_spread=psi_spread, window_end=window_end))
+    conj = np.full(n, np.inf) if spec.formula is not None else None
+    plain_worst: dict[str, float | None] = {}  # the conjuncts' smallest normalised margins
+    known = set(values)
+    with np.errstate(divide="ignore", invalid="ignore"):  # the normalised margins' divisions
+        for sp in spec.specs:
+            needs = sp.signals(known)
+            blockers = [unavailable[k] for k in sorted(needs) if k in unavailable]
+            absent = [k for k in sorted(needs) if k not in cols and k not in unavailable]
+            if absent:
+                blockers.append(f"no signal {', '.join(absent)} in the data")
+            if blockers:
+                verdicts.append(Verdict(sp.id, sp.name, sp.formula, UNKNOWN, None, reason="; ".join(blockers)))
+                per_spec[sp.id] = norms[sp.id] = np.full(n, np.nan)
+                plain_worst[sp.id] = None
+                if sp.id in conjuncts:
+                    conj.fill(np.nan)
+                continue
+            margin, norm, env = _spec_margins(sp, cols, values, conj if sp.id in conjuncts else None)
+            per_spec[sp.id], norms[sp.id] = margin, norm
+            spread[sp.id] = window.h_uncertainty if S.H in needs else 0.0
+            worst, plain_worst[sp.id] = _worst_normalised(norm, end)
+            verdicts.append(_judge(ctx, sp.id, sp.name, sp.formula, margin, worst, signal=env[0],
+                                   per_sample=PerSample(_BoundArrays(sp, cols, values)), invariant=True,
+                                   spread=spread[sp.id]))
 
     if spec.formula is not None:
         f = spec.formula
@@ -397,8 +406,18 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
                 conj_hi = np.minimum(conj_hi, per_spec[cid] + spread.get(cid, 0.0))
         else:  # no datum spread: both ends are the margin itself (x ± 0.0 == x)
             conj_lo = conj_hi = conj
-        phi = _judge(f.id, f.name, f.text, conj, nconj, psi, extend, window, times, x, h,
-                     bounds=(conj_lo, conj_hi), psi_spread=psi_spread, window_end=window_end,
+        # Φ's normalised margin per sample is its conjuncts' minimum, NaN where one has none;
+        # its worst finite value is the smallest of theirs when each of theirs is a plain
+        # minimum (no NaN, finite), and is looked for sample by sample otherwise
+        if f.conjuncts and all(plain_worst.get(cid) is not None for cid in f.conjuncts):
+            worst = min(plain_worst[cid] for cid in f.conjuncts) if end else None
+        else:
+            nconj = np.full(n, np.inf)
+            for sp in spec.specs:  # the order of the margins' fold
+                if sp.id in conjuncts:
+                    np.minimum(nconj, norms[sp.id], out=nconj)
+            worst = _worst_normalised(nconj, end)[0]
+        phi = _judge(ctx, f.id, f.name, f.text, conj, worst, bounds=(conj_lo, conj_hi),
                      per_sample=PerSample(_ConjunctionArrays([v for v in verdicts if v.id in conjuncts], n)))
         if f.signal in unavailable:
             phi.status, phi.reason = UNKNOWN, unavailable[f.signal]
@@ -410,37 +429,58 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
     return verdicts
 
 
-def _columns(tr: Trace, spec: Spec) -> dict[str, np.ndarray]:
+def _worst_normalised(norm: np.ndarray, end: int) -> tuple[float | None, float | None]:
+    """(worst finite normalised margin before ``end``, or None; the same when it is the plain
+    minimum of those samples — none NaN, none infinite — else None)."""
+    if not end:
+        return None, None
+    w = float(norm[:end].min())  # NaN if any sample has none
+    if -np.inf < w < np.inf:
+        return w, w
+    w = float(np.fmin.reduce(norm[:end]))  # the smallest non-NaN value
+    if w == -np.inf:  # the worst *finite* one is wanted: look again without the infinities
+        w = float(np.min(norm[:end], where=np.isfinite(norm[:end]), initial=np.inf))
+    return (w if -np.inf < w < np.inf else None), None
+
+
+def _columns(tr: Trace, spec: Spec, values: dict) -> dict[str, np.ndarray]:
     """The numeric columns the specification can use, as float arrays (views where the data
     are float already): only those, as a trace may carry many more (positions, raw fields)."""
-    wanted = {S.X, S.H}
-    for sp in spec.specs:
-        wanted |= {b.signal for b in sp.bounds} | sp.parameters()  # names not given values are signals
-    if spec.formula is not None:
-        wanted |= {spec.formula.signal} | spec.formula.upper.names()
-    wanted.discard(S.TIME)
     data, out = tr.data, {}
     present = data.columns
-    for c in wanted:  # one column lookup each: a pandas Series costs ~15 µs, more than a margin
+    for c in spec.signal_names(values):  # one lookup each: a pandas Series costs ~10 µs, more than a margin
         if c in present and (col := data[c]).dtype.kind in "fiub":
             out[c] = col.to_numpy(dtype=float)
     return out
 
 
-def _judge(sid, name, formula, margin, norm, psi, extend, window, times, x, h, signal="", per_sample=None,
-           invariant=False, spread=0.0, psi_spread=0.0, bounds=None, window_end=None) -> Verdict:
+class _Judging(NamedTuple):
+    """What the verdicts of one evaluation share."""
+
+    window: Window
+    psi: np.ndarray | None  # the until's right-hand side per sample
+    extend: object  # inserts the phantom unknown samples (gaps, open end)
+    times: object  # the samples' times, read when first needed
+    x: np.ndarray | None
+    h: np.ndarray | None
+    reached: bool  # ψ ≥ 0 met
+    end: int  # first sample where it is, else n
+    psi_spread: float
+    incomplete: bool  # a gap before the end, or data that stop before it
+
+
+def _judge(ctx: _Judging, sid, name, formula, margin, worst_norm, signal="", per_sample=None,
+           invariant=False, spread=0.0, bounds=None) -> Verdict:
     """``bounds`` (or ``margin ± spread``) are the margins at the two ends of what the data
     allow (the datum's uncertainty); the verdict is decided only when both ends agree."""
-    n = len(margin)
+    window, psi, extend, times, x, h, reached, end, psi_spread, incomplete = ctx
     psi_eff = psi
-    reached, end = window_end if window_end is not None else _window_end(psi, n)
     if bounds is not None:
         m_lo, m_hi = bounds
     else:
         m_lo, m_hi = (margin - spread, margin + spread) if spread else (margin, margin)
     plain = m_lo is margin and m_hi is margin and not psi_spread  # no datum spread: one evaluation
     if invariant or psi is None:
-        incomplete = bool(window.unknown_after[:end].any()) or (window.open_end and end == n)
         if plain:
             value, lower, upper = invariant_interval(margin[:end], incomplete)
         else:
@@ -465,24 +505,24 @@ def _judge(sid, name, formula, margin, norm, psi, extend, window, times, x, h, s
         if (spread or psi_spread or bounds is not None) and window.h_uncertainty and not reasons:
             reasons.append(f"the margin is within the altitude datum's uncertainty (±{window.h_uncertainty:.1f} m)")
     first, intervals = None, []
-    if end and not judged.min() >= 0:  # some sample negative or unknown (NaN): look for violations
-        starts, stops, worst = _negative_runs(judged)
-        intervals = Intervals(starts, stops, worst, times, x)
-        if len(starts):  # the first violation is where the first run of negative margins starts
-            i = int(starts[0])
+    lowest = value if invariant or psi is None else (judged.min() if end else np.nan)  # NaN if unknowns
+    if end and not lowest >= 0:  # some sample negative (or unknown): look for violations
+        negative = judged < 0
+        i = int(negative.argmax())
+        if negative[i]:  # the first violation is where the first run of negative margins starts
             first = {"t": float(times()[i]), "x": float(x[i]) if x is not None else None,
                      "h": float(h[i]) if h is not None else None, "margin": float(judged[i])}
-    worst_norm = None
-    if norm is not None and end:
-        w = float(np.fmin.reduce(norm[:end]))  # the smallest non-NaN value, in one pass
-        if w == -np.inf:  # the worst *finite* one is wanted: look again without the infinities
-            w = float(np.min(norm[:end], where=np.isfinite(norm[:end]), initial=np.inf))
-        worst_norm = w if -np.inf < w < np.inf else None
+            intervals = Intervals(_judged_margin(per_sample, end) if per_sample is not None else (lambda: judged),
+                                  times, x)
     # a number when the data decide it exactly; an interval (lower, upper) otherwise
     exact = lower == upper or (np.isfinite(lower) and np.isfinite(upper))
     return Verdict(sid, name, formula, status, value if exact else None, lower, upper,
                    worst_norm, first, intervals,
                    "; ".join(reasons), signal, per_sample)
+
+
+def _judged_margin(per_sample: PerSample, end: int):
+    return lambda: per_sample.arrays()[0][:end]
 
 
 def _window_end(psi: np.ndarray | None, n: int) -> tuple[bool, int]:
@@ -507,11 +547,8 @@ def _negative_runs(margin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return starts, stops, worst
 
 
-def _interval_list(starts, stops, worst, t: np.ndarray, x: np.ndarray | None) -> list[Interval]:
+def _intervals(margin: np.ndarray, t: np.ndarray, x: np.ndarray | None) -> list[Interval]:
+    starts, stops, worst = _negative_runs(margin)
     ts, te = t[starts].tolist(), t[stops].tolist()
     xs, xe = (x[starts].tolist(), x[stops].tolist()) if x is not None else ([np.nan] * len(starts),) * 2
     return list(map(Interval._make, zip(ts, te, xs, xe, worst.tolist())))
-
-
-def _intervals(margin: np.ndarray, t: np.ndarray, x: np.ndarray | None) -> list[Interval]:
-    return _interval_list(*_negative_runs(margin), t, x)

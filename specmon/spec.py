@@ -23,6 +23,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from . import signals as S
 from .errors import InputError
 
 BUNDLED = ("paper", "fsf")
@@ -228,6 +229,31 @@ class BoundSpec:
     def signals(self, known_params: set[str]) -> set[str]:
         return {b.signal for b in self.bounds} | (self.parameters() - known_params)
 
+    def bind(self, values: Mapping[str, float]) -> tuple[tuple[str, "BoundExpression | None",
+                                                              "BoundExpression | None"], ...]:
+        """(signal, lower, upper) per bound with these parameter values substituted; asked on
+        every evaluation, so kept per set of values of the parameters the bounds name."""
+        key = tuple(values.get(k) for k in self._sorted_names)
+        bound = self._bound.get(key)
+        if bound is None:
+            if len(self._bound) >= 32:
+                self._bound.clear()
+            bound = self._bound[key] = tuple(
+                (b.signal, b.lower.bind(values) if b.lower is not None else None,
+                 b.upper.bind(values) if b.upper is not None else None) for b in self.bounds)
+        return bound
+
+    @cached_property
+    def _sorted_names(self) -> tuple[str, ...]:
+        return tuple(sorted(self._names))
+
+    @cached_property
+    def _bound(self) -> dict:
+        return {}
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k != "_bound"}  # compiled code does not pickle
+
 
 @dataclass(frozen=True)
 class UntilFormula:
@@ -264,6 +290,7 @@ class Spec:
     # the final-approach window this file is written for: gate_height (m) or from_x (m);
     # command-line options win (a model aircraft's file gates at 30 m, not 1000 ft)
     window: dict[str, float] = field(default_factory=dict)
+    _signal_names: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def spec(self, spec_id: str) -> BoundSpec:
         for s in self.specs:
@@ -279,6 +306,21 @@ class Spec:
 
     def missing(self, values: Mapping[str, float]) -> set[str]:
         return {n for n in self.parameters if n not in values}
+
+    def signal_names(self, values: Mapping[str, float]) -> tuple[str, ...]:
+        """The names the bound specifications and Φ read from a trace, with these parameter
+        values: bounded signals, x and h, and names in expressions that are not given values.
+        Asked on every evaluation; the walk is kept per set of parameter names."""
+        key = frozenset(values)
+        names = self._signal_names.get(key)
+        if names is None:
+            wanted = {S.X, S.H}
+            for sp in self.specs:
+                wanted |= {b.signal for b in sp.bounds} | sp.parameters()
+            if self.formula is not None:
+                wanted |= {self.formula.signal} | self.formula.upper.names()
+            names = self._signal_names[key] = tuple(sorted(wanted - key - {S.TIME}))
+        return names
 
 
 def load_spec(name_or_path: str | Path) -> Spec:
