@@ -29,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import signals as S
-from .spec import BoundSpec, Spec
+from .spec import ArrayCode, Bounds, BoundSpec, Spec
 from .trace import Trace
 
 SATISFIED, VIOLATED, UNKNOWN = "satisfied", "violated", "unknown"
@@ -292,39 +292,66 @@ def _spec_margins(spec: BoundSpec, columns: dict, values: dict, fold: np.ndarray
     return margin, norm, (sig, env_lo, env_hi)
 
 
-def _block_margins(bound, columns: dict):
-    """Margin, normalised margin and envelope of one block.  Arithmetic in place where it can
-    be: on a 10⁴-sample trace fresh temporaries cost more (first-touch page faults) than the
-    arithmetic itself (bench/bench_offline.py); the values are those of min(s − lo, hi − s)
-    and m / (hi − lo) all the same.  The caller holds ``np.errstate`` for the divisions."""
-    margin = norm = None
+def _block_margins(bound: Bounds, columns: dict):
+    """Margin, normalised margin and envelope of one block, by the bounds' compiled code."""
+    fn = bound.derived.get("margins")
+    if fn is None:
+        fn = bound.derived["margins"] = _compile_margins(bound)
+    return fn(columns)
+
+
+def _compile_margins(bound: Bounds):
+    """Straight-line numpy code for the margins of a bound specification: per bound
+    m = min(s − lo, hi − s) and m / (hi − lo), NaN where the width is not positive; the
+    specification's margin is the minimum over its bounds (NaN propagating), its normalised
+    margin the minimum of the defined ones.  Written once per set of parameter values, with
+    the arithmetic in place where it can be (:class:`specmon.spec.ArrayCode`): interpreted
+    instead, the tree walks and checks cost more than the arithmetic on a short trace, and
+    fresh temporaries more than it on a 10⁴-sample one (bench/bench_offline.py).  The
+    caller holds ``np.errstate`` for the divisions."""
+    code = ArrayCode()
+    add = code.lines.append
+
+    def ref(v) -> str:  # a variable's name, or a number made one
+        return code.constant(v) if isinstance(v, float) else v
+
     env = None
-    for signal, lower, upper in bound:
-        s = columns[signal]
-        lo = lower(columns) if lower is not None else None
-        hi = upper(columns) if upper is not None else None
+    for k, (signal, lower, upper) in enumerate(bound):
+        s = code.signal(signal)
+        lo = hi = None  # a variable, or a number for a constant bound
+        if lower is not None:
+            lo = lower.constant if lower.constant is not None else code.emit(lower.tree)[0]
+        if upper is not None:
+            hi = upper.constant if upper.constant is not None else code.emit(upper.tree)[0]
+        m, n, w = code.name("m"), code.name("n"), code.name("w")
         if lo is not None:
-            m = np.subtract(s, lo)
+            add(f"{m} = np.subtract({s}, {ref(lo)})")
             if hi is not None:
-                np.minimum(m, np.subtract(hi, s), out=m)
+                add(f"np.minimum({m}, np.subtract({ref(hi)}, {s}), out={m})")
         else:
-            m = np.subtract(hi, s)
-        width = (hi - lo) if lo is not None and hi is not None else np.abs(hi if hi is not None else lo)
-        if np.ndim(width) == 0:  # constant bounds: one division, no mask
-            n = m / width if width > 0 else np.full(m.shape, np.nan)
+            add(f"{m} = np.subtract({ref(hi)}, {s})")
+        if all(v is None or isinstance(v, float) for v in (lo, hi)):  # a constant width
+            width = (hi - lo) if lo is not None and hi is not None else abs(hi if hi is not None else lo)
+            add(f"{n} = {m} / {ref(width)}" if width > 0 else f"{n} = np.full({m}.shape, np.nan)")
+        else:  # a width per sample: a fresh array, divided in place; unusable widths give NaN
+            if lo is not None and hi is not None:
+                add(f"{w} = {ref(hi)} - {ref(lo)}")
+            else:
+                add(f"{w} = np.abs({ref(hi if hi is not None else lo)})")
+            add(f"if {w}.size and {w}.min() > 0:")  # the usual case: every width positive, no mask
+            add(f"    {n} = np.divide({m}, {w}, out={w})")
+            add("else:")
+            add(f"    unusable = ~({w} > 0)")
+            add(f"    {n} = np.divide({m}, {w}, out={w})")
+            add(f"    {n}[unusable] = np.nan")
+        if k == 0:
+            add(f"margin, norm = {m}, {n}")
         else:
-            unusable = ~(width > 0)  # zero, negative or NaN width: no normalised margin
-            n = np.divide(m, width, out=width)  # width is always a fresh array here
-            if unusable.any():
-                n[unusable] = np.nan
-        if margin is None:
-            margin, norm = m, n
-        else:
-            np.minimum(margin, m, out=margin)
-            np.fmin(norm, n, out=norm)
+            add(f"np.minimum(margin, {m}, out=margin)")
+            add(f"np.fmin(norm, {n}, out=norm)")
         if env is None:  # scalars stay scalars (a constant bound): reports broadcast them
-            env = (signal, lo if lo is not None else -np.inf, hi if hi is not None else np.inf)
-    return margin, norm, env
+            env = (repr(signal), ref(lo if lo is not None else -np.inf), ref(hi if hi is not None else np.inf))
+    return code.function(f"margin, norm, ({env[0]}, {env[1]}, {env[2]})", "<margins>")
 
 
 def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, str] | None = None) -> list[Verdict]:

@@ -106,12 +106,16 @@ class BoundExpression:
         self.signals = sorted({n.id for n in ast.walk(tree) if isinstance(n, ast.Name)} - set(_FUNCTIONS))
         self.constant = tree.value if isinstance(tree, ast.Constant) else None
         self._code = compile(ast.fix_missing_locations(ast.Expression(body=tree)), "<bound>", "eval")
+        self._on_arrays = None  # compiled on first use over arrays (ArrayCode)
 
     def __call__(self, signals: Mapping[str, Any]):
         if self.constant is not None:
             return self.constant
         if any(isinstance(signals[s], np.ndarray) for s in self.signals):
-            return _evaluate(self.tree, signals)[0]
+            if self._on_arrays is None:
+                code = ArrayCode()
+                self._on_arrays = code.function(code.emit(self.tree)[0])
+            return self._on_arrays(signals)
         return eval(self._code, {"__builtins__": {}}, {**_FUNCTIONS, **{s: signals[s] for s in self.signals}})
 
     def rtamt(self) -> str:
@@ -144,40 +148,84 @@ def _fold(node: ast.AST, params: Mapping[str, float]) -> ast.AST:
     raise TypeError(type(node).__name__)
 
 
-_UFUNCS = {ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply, ast.Div: np.true_divide,
-           ast.Pow: np.power}
+_UFUNCS = {ast.Add: "add", ast.Sub: "subtract", ast.Mult: "multiply", ast.Div: "true_divide", ast.Pow: "power"}
+_OPERATORS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
 
 
-def _evaluate(node: ast.AST, signals: Mapping[str, Any]) -> tuple[Any, bool]:
-    """(value, owned) of a folded tree over arrays: each operation writes into an array an
-    inner operation made (owned) instead of a new one.  The same IEEE operations in the same
-    order, so the same values as ``eval``; on a 10⁴-sample trace fresh temporaries cost more
-    than the arithmetic (first-touch page faults; bench/bench_offline.py)."""
-    if isinstance(node, ast.Constant):
-        return node.value, False
-    if isinstance(node, ast.Name):
-        return signals[node.id], False
-    if isinstance(node, ast.UnaryOp):
-        v, owned = _evaluate(node.operand, signals)
-        if isinstance(node.op, ast.UAdd):
-            return v, owned
-        if owned:
-            return np.negative(v, out=v), True
-        r = -v
-        return r, isinstance(r, np.ndarray)
-    if isinstance(node, ast.BinOp):
-        (a, a_own), (b, b_own) = _evaluate(node.left, signals), _evaluate(node.right, signals)
-        op = type(node.op)
-        if a_own and (np.ndim(b) == 0 or np.shape(b) == a.shape):
-            return _UFUNCS[op](a, b, out=a), True
-        if b_own and (np.ndim(a) == 0 or np.shape(a) == b.shape):
-            return _UFUNCS[op](a, b, out=b), True
-        r = _BINOPS[op](a, b)
-        return r, isinstance(r, np.ndarray)
-    if isinstance(node, ast.Call):
-        r = _FUNCTIONS[node.func.id](*[_evaluate(a, signals)[0] for a in node.args])
-        return r, isinstance(r, np.ndarray)
-    raise TypeError(type(node).__name__)
+class ArrayCode:
+    """Straight-line numpy code being written for folded trees over same-length signal arrays.
+
+    Each operation writes into an array an inner operation made (one it owns) instead of a
+    new one, as far as the tree allows: the same IEEE operations in the same order as
+    ``eval``, so the same values, without the temporaries, which on a 10⁴-sample trace cost
+    more than the arithmetic (first-touch page faults), and without walking the tree on every
+    evaluation, which costs more than the arithmetic on a short trace (bench/bench_offline.py).
+    """
+
+    def __init__(self):
+        self.lines: list[str] = []
+        self.namespace: dict[str, Any] = {"np": np}
+        self.signals: dict[str, str] = {}  # signal name -> variable holding its array
+        self._count = 0
+
+    def name(self, prefix: str) -> str:
+        self._count += 1
+        return f"{prefix}{self._count}"
+
+    def constant(self, value: float) -> str:
+        ref = self.name("c")
+        self.namespace[ref] = value  # not written as text: inf and NaN have no literal
+        return ref
+
+    def signal(self, name: str) -> str:
+        if name not in self.signals:
+            self.signals[name] = self.name("s")
+        return self.signals[name]
+
+    def emit(self, node: ast.AST) -> tuple[str, bool, bool]:
+        """(variable, owned, array) of a folded tree: owned when this code made the array."""
+        if isinstance(node, ast.Constant):
+            return self.constant(float(node.value)), False, False
+        if isinstance(node, ast.Name):
+            return self.signal(node.id), False, True
+        if isinstance(node, ast.UnaryOp):
+            ref, owned, array = self.emit(node.operand)
+            if isinstance(node.op, ast.UAdd):
+                return ref, owned, array
+            if owned:
+                self.lines.append(f"np.negative({ref}, out={ref})")
+                return ref, True, True
+            out = self.name("t")
+            self.lines.append(f"{out} = -{ref}")
+            return out, array, array
+        if isinstance(node, ast.BinOp):
+            (a, a_own, a_arr), (b, b_own, b_arr) = self.emit(node.left), self.emit(node.right)
+            op = type(node.op)
+            if a_own or b_own:  # every array has the trace's length: in place always fits
+                out = a if a_own else b
+                self.lines.append(f"np.{_UFUNCS[op]}({a}, {b}, out={out})")
+                return out, True, True
+            out = self.name("t")
+            self.lines.append(f"{out} = {a} {_OPERATORS[op]} {b}")
+            return out, a_arr or b_arr, a_arr or b_arr
+        if isinstance(node, ast.Call):
+            args = [self.emit(a) for a in node.args]
+            fn = self.name("f")
+            self.namespace[fn] = _FUNCTIONS[node.func.id]
+            out = self.name("t")
+            self.lines.append(f"{out} = {fn}({', '.join(a for a, _, _ in args)})")
+            array = any(arr for _, _, arr in args)
+            return out, array, array
+        raise TypeError(type(node).__name__)
+
+    def function(self, result: str, where: str = "<bound>"):
+        """A function of a dict of signal arrays that runs the lines and returns ``result``."""
+        reads = [f"    {ref} = signals[{name!r}]" for name, ref in self.signals.items()]
+        body = reads + [f"    {line}" for line in self.lines] + [f"    return {result}"]
+        text = "def evaluate(signals):\n" + "\n".join(body) + "\n"
+        namespace = dict(self.namespace)
+        exec(compile(text, where, "exec"), namespace)
+        return namespace["evaluate"]
 
 
 def _to_rtamt(node: ast.AST) -> str:
@@ -205,6 +253,15 @@ class Bound:
     upper: Expression | None
 
 
+class Bounds(tuple):
+    """A bound specification's (signal, lower, upper) per bound, parameter values substituted.
+    ``derived`` keeps what an evaluator compiles from them, once per set of values."""
+
+    def __init__(self, items):
+        super().__init__()
+        self.derived: dict[str, Any] = {}
+
+
 @dataclass(frozen=True)
 class BoundSpec:
     """Φi: a conjunction of bounds; robustness = smallest signed margin."""
@@ -229,8 +286,7 @@ class BoundSpec:
     def signals(self, known_params: set[str]) -> set[str]:
         return {b.signal for b in self.bounds} | (self.parameters() - known_params)
 
-    def bind(self, values: Mapping[str, float]) -> tuple[tuple[str, "BoundExpression | None",
-                                                              "BoundExpression | None"], ...]:
+    def bind(self, values: Mapping[str, float]) -> "Bounds":
         """(signal, lower, upper) per bound with these parameter values substituted; asked on
         every evaluation, so kept per set of values of the parameters the bounds name."""
         key = tuple(values.get(k) for k in self._sorted_names)
@@ -238,7 +294,7 @@ class BoundSpec:
         if bound is None:
             if len(self._bound) >= 32:
                 self._bound.clear()
-            bound = self._bound[key] = tuple(
+            bound = self._bound[key] = Bounds(
                 (b.signal, b.lower.bind(values) if b.lower is not None else None,
                  b.upper.bind(values) if b.upper is not None else None) for b in self.bounds)
         return bound
