@@ -193,7 +193,7 @@ def until_robustness(phi: np.ndarray, psi: np.ndarray) -> float:
     prefix = np.empty_like(phi)
     prefix[0] = np.inf
     np.minimum.accumulate(phi[:-1], out=prefix[1:])
-    return float(np.max(np.minimum(psi, prefix)))
+    return float(np.minimum(psi, prefix).max())
 
 
 def until_interval(phi: np.ndarray, psi: np.ndarray) -> tuple[float, float, float]:
@@ -209,22 +209,6 @@ def until_interval(phi: np.ndarray, psi: np.ndarray) -> tuple[float, float, floa
     upper = until_robustness(np.where(phi_nan, np.inf, phi), np.where(psi_nan, np.inf, psi))
     known = ~(phi_nan | psi_nan)
     value = until_robustness(phi[known], psi[known]) if known.any() else np.nan
-    return value, lower, upper
-
-
-def invariant_interval(margin: np.ndarray, incomplete: bool) -> tuple[float, float, float]:
-    """(known-sample value, lower, upper) of "always" over ``margin``; NaN or ``incomplete``
-    (a gap, or data that stop early) leave room for an unseen violation."""
-    if len(margin) == 0:
-        return np.nan, -np.inf, np.inf
-    value = float(margin.min())  # NaN if any sample is unknown
-    if value == value:  # all known: one pass (the fleet and falsification hot path)
-        return value, (-np.inf if incomplete else value), value
-    nan = np.isnan(margin)
-    known = margin[~nan]
-    value = float(known.min()) if len(known) else np.nan
-    lower = -np.inf if (incomplete or nan.any()) else value
-    upper = float(np.where(nan, np.inf, margin).min())
     return value, lower, upper
 
 
@@ -250,7 +234,7 @@ class Window:
     h_uncertainty: float = 0.0
 
 
-BLOCK = 1 << 15  # samples per block: the temporaries of the bound expressions stay in the CPU cache
+BLOCK = 16000  # samples per block: the temporaries of the bound expressions stay in the CPU cache
 
 
 def spec_margins(spec: BoundSpec, columns: dict, values: dict, fold: np.ndarray | None = None):
@@ -359,123 +343,196 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
 
     ``unavailable`` maps a signal or parameter name to the reason it cannot be used (V_so
     unknown, datum unresolved); the specifications that need it are unknown with that reason.
+
+    The margins are evaluated block by block (``BLOCK`` samples): each block's margins lower
+    Φ's margin and are summarised for their verdict (:class:`_Gathered`), then dropped, so
+    that the memory of an evaluation is Φ's margin and ψ whatever the length of the trace.
+    Fresh whole-trace arrays per specification cost more than the arithmetic, as page faults
+    (bench/bench_offline.py); the per-sample arrays are computed again when a plot asks.
     """
     unavailable = dict(unavailable or {})
     tr = window.trace
-    n = len(tr)
-    cols = _columns(tr, spec, values)
-    times = cache(lambda: tr.t)  # read from the frame only when a violation needs a time
+    n = len(tr.data.index)
+    names = spec.names(values)
+    cols = _columns(tr, names.signals)
     x, h = cols.get(S.X), cols.get(S.H)
-    missing_params = spec.missing(values)
-    for p in missing_params:
+    for p in names.missing:
         unavailable.setdefault(p, f"parameter {p} has no value")
 
     # until right-hand side ψ, with phantom unknown samples after gaps and at an open end
+    f = spec.formula
     psi = window.psi
-    if spec.formula is not None and psi is None:
-        f = spec.formula
+    if f is not None and psi is None:
         if f.signal not in cols:
             psi = np.full(n, np.nan)
         else:  # even when the signal is only approximate (unavailable), it still ends the window
             psi = np.asarray(f.upper.bind(values)(cols), dtype=float) - cols[f.signal]
             if psi.shape != (n,):
                 psi = np.broadcast_to(psi, (n,)).astype(float)
-
-    gap_rows = np.flatnonzero(window.unknown_after) + 1
-
-    def extend(a: np.ndarray) -> np.ndarray:
-        """Insert an unknown sample after each gap, and one at an open end."""
-        out = np.insert(a, gap_rows, np.nan) if len(gap_rows) else a
-        return np.append(out, np.nan) if window.open_end else out
-
     reached, end = _window_end(psi, n)
-    # what the six verdicts share; the window's end (h ≤ h_f) is taken on the nominal datum,
-    # only the bounds on h widen (psi_spread 0)
-    ctx = _Judging(window, psi, extend, times, x, h, reached, end, 0.0,
+    # what the verdicts share; the window's end (h ≤ h_f) is taken on the nominal datum,
+    # only the bounds on h widen with its uncertainty
+    ctx = _Judging(window, cache(lambda: tr.t), x, h, reached, end,
                    incomplete=bool(window.unknown_after[:end].any()) or (window.open_end and end == n))
+
+    conjuncts = set(f.conjuncts) if f is not None else set()
+    spread = {sp.id: window.h_uncertainty if S.H in names.needs[sp.id] else 0.0 for sp in spec.specs}
+    # Φ's margin, the minimum of its conjuncts' (NaN propagates: unknown stays unknown), and
+    # with a datum spread its two ends
+    conj = np.full(n, np.inf) if f is not None else None
+    spread_ends = (np.full(n, np.inf), np.full(n, np.inf)) if any(spread[c] for c in conjuncts) else None
     verdicts: list[Verdict] = []
-    spread: dict[str, float] = {}
-    per_spec: dict[str, np.ndarray] = {}
-    norms: dict[str, np.ndarray] = {}
-    conjuncts = set(spec.formula.conjuncts) if spec.formula is not None else set()
-    # Φ's margin, the minimum of its conjuncts' (NaN propagates: unknown stays unknown)
-    conj = np.full(n, np.inf) if spec.formula is not None else None
     plain_worst: dict[str, float | None] = {}  # the conjuncts' smallest normalised margins
-    known = set(values)
     with np.errstate(divide="ignore", invalid="ignore"):  # the normalised margins' divisions
         for sp in spec.specs:
-            needs = sp.signals(known)
-            blockers = [unavailable[k] for k in sorted(needs) if k in unavailable]
-            absent = [k for k in sorted(needs) if k not in cols and k not in unavailable]
+            needs = names.needs[sp.id]
+            blockers = [unavailable[k] for k in needs if k in unavailable]
+            absent = [k for k in needs if k not in cols and k not in unavailable]
             if absent:
                 blockers.append(f"no signal {', '.join(absent)} in the data")
             if blockers:
                 verdicts.append(Verdict(sp.id, sp.name, sp.formula, UNKNOWN, None, reason="; ".join(blockers)))
-                per_spec[sp.id] = norms[sp.id] = np.full(n, np.nan)
                 plain_worst[sp.id] = None
                 if sp.id in conjuncts:
-                    conj.fill(np.nan)
+                    for a in (conj, *(spread_ends or ())):
+                        a.fill(np.nan)
                 continue
-            margin, norm, env = _spec_margins(sp, cols, values, conj if sp.id in conjuncts else None)
-            per_spec[sp.id], norms[sp.id] = margin, norm
-            spread[sp.id] = window.h_uncertainty if S.H in needs else 0.0
-            worst, plain_worst[sp.id] = _worst_normalised(norm, end)
-            verdicts.append(_judge(ctx, sp.id, sp.name, sp.formula, margin, worst, signal=env[0],
-                                   per_sample=PerSample(_BoundArrays(sp, cols, values)), invariant=True,
-                                   spread=spread[sp.id]))
+            inside = sp.id in conjuncts
+            gathered = _gather(sp.bind(values), cols, n, end, conj if inside else None,
+                               spread_ends if inside else None, spread[sp.id])
+            worst, plain_worst[sp.id] = gathered.worst_normalised()
+            verdicts.append(_invariant_verdict(ctx, sp, gathered, worst, spread[sp.id],
+                                               PerSample(_BoundArrays(sp, cols, values))))
 
-    if spec.formula is not None:
-        f = spec.formula
-        if any(spread.get(cid, 0.0) for cid in f.conjuncts):
-            conj_lo, conj_hi = np.full(n, np.inf), np.full(n, np.inf)
-            for cid in f.conjuncts:
-                conj_lo = np.minimum(conj_lo, per_spec[cid] - spread.get(cid, 0.0))
-                conj_hi = np.minimum(conj_hi, per_spec[cid] + spread.get(cid, 0.0))
-        else:  # no datum spread: both ends are the margin itself (x ± 0.0 == x)
-            conj_lo = conj_hi = conj
+    if f is not None:
+        inside = [v for v in verdicts if v.id in conjuncts]  # in the order of the fold
+        per_sample = PerSample(_ConjunctionArrays(inside, n))
         # Φ's normalised margin per sample is its conjuncts' minimum, NaN where one has none;
         # its worst finite value is the smallest of theirs when each of theirs is a plain
         # minimum (no NaN, finite), and is looked for sample by sample otherwise
         if f.conjuncts and all(plain_worst.get(cid) is not None for cid in f.conjuncts):
             worst = min(plain_worst[cid] for cid in f.conjuncts) if end else None
         else:
-            nconj = np.full(n, np.inf)
-            for sp in spec.specs:  # the order of the margins' fold
-                if sp.id in conjuncts:
-                    np.minimum(nconj, norms[sp.id], out=nconj)
-            worst = _worst_normalised(nconj, end)[0]
-        phi = _judge(ctx, f.id, f.name, f.text, conj, worst, bounds=(conj_lo, conj_hi),
-                     per_sample=PerSample(_ConjunctionArrays([v for v in verdicts if v.id in conjuncts], n)))
+            worst = _worst_normalised(per_sample.arrays()[1], end)[0]
+        phi = _until_verdict(ctx, f, conj, psi, spread_ends, worst, per_sample)
         if f.signal in unavailable:
             phi.status, phi.reason = UNKNOWN, unavailable[f.signal]
         else:
-            blocked = [v for v in verdicts if v.id in f.conjuncts and v.status == UNKNOWN and v.reason]
+            blocked = [v for v in inside if v.status == UNKNOWN and v.reason]
             if blocked and phi.status == UNKNOWN:
                 phi.reason = "; ".join(dict.fromkeys(f"{v.id}: {v.reason}" for v in blocked))
         verdicts.insert(0, phi)
     return verdicts
 
 
+def _gather(bound: Bounds, cols: dict, n: int, end: int, conj: np.ndarray | None,
+            spread_ends: tuple[np.ndarray, np.ndarray] | None, spread: float) -> "_Gathered":
+    """A bound specification's margins block by block: Φ's margin (and the ends of its datum
+    spread) lowered to them, and their summary over the judged samples (before ``end``)."""
+    gathered = _Gathered()
+    for a in range(0, n, BLOCK):
+        part = cols if n <= BLOCK else {k: v[a:a + BLOCK] for k, v in cols.items()}
+        m, nm, _ = _block_margins(bound, part)
+        b = a + len(m)
+        if conj is not None:
+            np.minimum(conj[a:b], m, out=conj[a:b])
+        if spread_ends is not None:
+            lo, hi = spread_ends[0][a:b], spread_ends[1][a:b]
+            np.minimum(lo, m - spread, out=lo)
+            np.minimum(hi, m + spread, out=hi)
+        if a < end:
+            gathered.add(m[:end - a], a)
+            gathered.add_normalised(nm[:end - a])
+    return gathered
+
+
+class _Gathered:
+    """What a verdict needs of a margin over the judged samples, gathered block by block:
+    its minimum over the known samples, how many are unknown, the first negative one; and
+    the worst value of the normalised margin."""
+
+    __slots__ = ("samples", "lowest_known", "unknown", "first", "first_margin",
+                 "norm_samples", "norm_plain", "norm_fmin", "norm_finite")
+
+    def __init__(self):
+        self.samples = self.unknown = self.norm_samples = 0
+        self.lowest_known = np.inf
+        self.first, self.first_margin = -1, np.nan
+        self.norm_plain = self.norm_fmin = self.norm_finite = np.inf
+
+    def add(self, m: np.ndarray, offset: int) -> None:
+        if not len(m):
+            return
+        self.samples += len(m)
+        low = float(m.min())  # NaN if any sample is unknown: one pass in the usual case
+        if low != low:
+            unknown = np.isnan(m)
+            self.unknown += int(unknown.sum())
+            known = m[~unknown]
+            low = float(known.min()) if len(known) else np.inf
+        self.lowest_known = min(self.lowest_known, low)
+        if self.first < 0 and low < 0:  # the first violation: the first negative sample
+            i = int((m < 0).argmax())
+            self.first, self.first_margin = offset + i, float(m[i])
+
+    def add_normalised(self, norm: np.ndarray) -> None:
+        if not len(norm):
+            return
+        self.norm_samples += len(norm)
+        plain = float(norm.min())  # NaN if any sample has none
+        if -np.inf < plain < np.inf:  # no NaN, no −inf: the block's smallest is finite
+            fmin = finite = plain
+        else:
+            fmin = float(np.fmin.reduce(norm))  # the smallest non-NaN value (NaN if none)
+            finite = float(np.min(norm, where=np.isfinite(norm), initial=np.inf))
+        if plain != plain or self.norm_plain != self.norm_plain:
+            self.norm_plain = np.nan
+        else:
+            self.norm_plain = min(self.norm_plain, plain)
+        if fmin == fmin:
+            self.norm_fmin = min(self.norm_fmin, fmin)
+        self.norm_finite = min(self.norm_finite, finite)
+
+    def worst_normalised(self) -> tuple[float | None, float | None]:
+        """As :func:`_worst_normalised` on the whole judged normalised margin."""
+        if not self.norm_samples:
+            return None, None
+        if -np.inf < self.norm_plain < np.inf:
+            return self.norm_plain, self.norm_plain
+        w = self.norm_fmin if self.norm_fmin != -np.inf else self.norm_finite
+        return (w if -np.inf < w < np.inf else None), None
+
+    def invariant(self, incomplete: bool, spread: float = 0.0) -> tuple[float, float, float]:
+        """(known-sample value, lower, upper) of "always" over the margin, widened by the
+        datum's ``spread``: unknown samples or ``incomplete`` data (a gap, or data that stop
+        early) leave room for an unseen violation.  min(m − s) is min(m) − s exactly
+        (rounding is monotone), so the ends come from the minimum."""
+        if not self.samples:
+            return np.nan, -np.inf, np.inf
+        known = self.lowest_known < np.inf
+        value = self.lowest_known if known else np.nan
+        if incomplete or self.unknown:
+            lower = -np.inf
+        else:
+            lower = value - spread if spread else value
+        upper = (self.lowest_known + spread if spread else self.lowest_known) if known else np.inf
+        return value, lower, upper
+
+
 def _worst_normalised(norm: np.ndarray, end: int) -> tuple[float | None, float | None]:
     """(worst finite normalised margin before ``end``, or None; the same when it is the plain
     minimum of those samples — none NaN, none infinite — else None)."""
-    if not end:
-        return None, None
-    w = float(norm[:end].min())  # NaN if any sample has none
-    if -np.inf < w < np.inf:
-        return w, w
-    w = float(np.fmin.reduce(norm[:end]))  # the smallest non-NaN value
-    if w == -np.inf:  # the worst *finite* one is wanted: look again without the infinities
-        w = float(np.min(norm[:end], where=np.isfinite(norm[:end]), initial=np.inf))
-    return (w if -np.inf < w < np.inf else None), None
+    g = _Gathered()
+    g.add_normalised(norm[:end])
+    return g.worst_normalised()
 
 
-def _columns(tr: Trace, spec: Spec, values: dict) -> dict[str, np.ndarray]:
-    """The numeric columns the specification can use, as float arrays (views where the data
-    are float already): only those, as a trace may carry many more (positions, raw fields)."""
+def _columns(tr: Trace, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The numeric columns of ``names`` as float arrays (views where the data are float
+    already): only those, as a trace may carry many more (positions, raw fields)."""
     data, out = tr.data, {}
     present = data.columns
-    for c in spec.signal_names(values):  # one lookup each: a pandas Series costs ~10 µs, more than a margin
+    for c in names:  # one lookup each: a pandas Series costs ~10 µs, more than a margin
         if c in present and (col := data[c]).dtype.kind in "fiub":
             out[c] = col.to_numpy(dtype=float)
     return out
@@ -485,67 +542,74 @@ class _Judging(NamedTuple):
     """What the verdicts of one evaluation share."""
 
     window: Window
-    psi: np.ndarray | None  # the until's right-hand side per sample
-    extend: object  # inserts the phantom unknown samples (gaps, open end)
     times: object  # the samples' times, read when first needed
     x: np.ndarray | None
     h: np.ndarray | None
     reached: bool  # ψ ≥ 0 met
     end: int  # first sample where it is, else n
-    psi_spread: float
     incomplete: bool  # a gap before the end, or data that stop before it
 
 
-def _judge(ctx: _Judging, sid, name, formula, margin, worst_norm, signal="", per_sample=None,
-           invariant=False, spread=0.0, bounds=None) -> Verdict:
-    """``bounds`` (or ``margin ± spread``) are the margins at the two ends of what the data
-    allow (the datum's uncertainty); the verdict is decided only when both ends agree."""
-    window, psi, extend, times, x, h, reached, end, psi_spread, incomplete = ctx
-    psi_eff = psi
-    if bounds is not None:
-        m_lo, m_hi = bounds
-    else:
-        m_lo, m_hi = (margin - spread, margin + spread) if spread else (margin, margin)
-    plain = m_lo is margin and m_hi is margin and not psi_spread  # no datum spread: one evaluation
-    if invariant or psi is None:
-        if plain:
-            value, lower, upper = invariant_interval(margin[:end], incomplete)
-        else:
-            value = invariant_interval(margin[:end], incomplete)[0]
-            lower = invariant_interval(m_lo[:end], incomplete)[1]
-            upper = invariant_interval(m_hi[:end], incomplete)[2]
-    elif plain:
-        value, lower, upper = until_interval(extend(margin), extend(psi_eff))
-    else:
-        value = until_interval(extend(margin), extend(psi_eff))[0]
-        lower = until_interval(extend(m_lo), extend(psi_eff - psi_spread))[1]
-        upper = until_interval(extend(m_hi), extend(psi_eff + psi_spread))[2]
-    judged = margin[:end]
+def _invariant_verdict(ctx: _Judging, sp: BoundSpec, g: _Gathered, worst_norm, spread: float,
+                       per_sample: PerSample) -> Verdict:
+    """Φi: "always" over the judged samples, decided only when both ends of what the datum's
+    uncertainty (``spread``) allows agree."""
+    value, lower, upper = g.invariant(ctx.incomplete, spread)
+    return _verdict(ctx, sp.id, sp.name, sp.formula, value, lower, upper, g, worst_norm, bool(spread),
+                    sp.bounds[0].signal, per_sample)
+
+
+def _until_verdict(ctx: _Judging, f, conj: np.ndarray, psi: np.ndarray, spread_ends, worst_norm,
+                   per_sample: PerSample) -> Verdict:
+    """Φ: its conjunction until ψ, with the phantom unknown samples of gaps and an open end;
+    with a datum spread, the lower and upper ends from the conjunction's two ends."""
+    window = ctx.window
+    gap_rows = np.flatnonzero(window.unknown_after) + 1
+
+    def extend(a: np.ndarray) -> np.ndarray:
+        """Insert an unknown sample after each gap, and one at an open end."""
+        out = np.insert(a, gap_rows, np.nan) if len(gap_rows) else a
+        return np.append(out, np.nan) if window.open_end else out
+
+    value, lower, upper = until_interval(extend(conj), extend(psi))
+    if spread_ends is not None:
+        lower = until_interval(extend(spread_ends[0]), extend(psi))[1]
+        upper = until_interval(extend(spread_ends[1]), extend(psi))[2]
+    g = _Gathered()
+    g.add(conj[:ctx.end], 0)
+    return _verdict(ctx, f.id, f.name, f.text, value, lower, upper, g, worst_norm, spread_ends is not None,
+                    "", per_sample)
+
+
+def _verdict(ctx: _Judging, sid, name, formula, value, lower, upper, g: _Gathered, worst_norm,
+             spread: bool, signal: str, per_sample: PerSample) -> Verdict:
+    window = ctx.window
     status = _status(lower, upper)
     reasons = []
     if status == UNKNOWN:
-        if np.isnan(judged).any():
-            reasons.append(f"{int(np.isnan(judged).sum())} samples lack a value")
+        if g.unknown:
+            reasons.append(f"{g.unknown} samples lack a value")
         reasons.extend(window.gap_reasons)
-        if window.open_end and not reached:
+        if window.open_end and not ctx.reached:
             reasons.append("the data end before h ≤ h_f")
-        if (spread or psi_spread or bounds is not None) and window.h_uncertainty and not reasons:
+        if spread and window.h_uncertainty and not reasons:
             reasons.append(f"the margin is within the altitude datum's uncertainty (±{window.h_uncertainty:.1f} m)")
     first, intervals = None, []
-    lowest = value if invariant or psi is None else (judged.min() if end else np.nan)  # NaN if unknowns
-    if end and not lowest >= 0:  # some sample negative (or unknown): look for violations
-        negative = judged < 0
-        i = int(negative.argmax())
-        if negative[i]:  # the first violation is where the first run of negative margins starts
-            first = {"t": float(times()[i]), "x": float(x[i]) if x is not None else None,
-                     "h": float(h[i]) if h is not None else None, "margin": float(judged[i])}
-            intervals = Intervals(_judged_margin(per_sample, end) if per_sample is not None else (lambda: judged),
-                                  times, x)
+    if g.first >= 0:  # the first violation is where the first run of negative margins starts
+        i, x, h = g.first, ctx.x, ctx.h
+        first = {"t": _time_at(window.trace, i), "x": float(x[i]) if x is not None else None,
+                 "h": float(h[i]) if h is not None else None, "margin": g.first_margin}
+        intervals = Intervals(_judged_margin(per_sample, ctx.end), ctx.times, x)
     # a number when the data decide it exactly; an interval (lower, upper) otherwise
     exact = lower == upper or (np.isfinite(lower) and np.isfinite(upper))
     return Verdict(sid, name, formula, status, value if exact else None, lower, upper,
-                   worst_norm, first, intervals,
-                   "; ".join(reasons), signal, per_sample)
+                   worst_norm, first, intervals, "; ".join(reasons), signal, per_sample)
+
+
+def _time_at(trace: Trace, i: int) -> float:
+    """One sample's time, without reading the whole column (a pandas Series costs ~10 µs)."""
+    data = trace.data
+    return float(data.iat[i, data.columns.get_loc(S.TIME)])
 
 
 def _judged_margin(per_sample: PerSample, end: int):

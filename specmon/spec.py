@@ -346,7 +346,7 @@ class Spec:
     # the final-approach window this file is written for: gate_height (m) or from_x (m);
     # command-line options win (a model aircraft's file gates at 30 m, not 1000 ft)
     window: dict[str, float] = field(default_factory=dict)
-    _signal_names: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    _names: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def spec(self, spec_id: str) -> BoundSpec:
         for s in self.specs:
@@ -363,20 +363,37 @@ class Spec:
     def missing(self, values: Mapping[str, float]) -> set[str]:
         return {n for n in self.parameters if n not in values}
 
-    def signal_names(self, values: Mapping[str, float]) -> tuple[str, ...]:
-        """The names the bound specifications and Φ read from a trace, with these parameter
-        values: bounded signals, x and h, and names in expressions that are not given values.
-        Asked on every evaluation; the walk is kept per set of parameter names."""
+    def names(self, values: Mapping[str, float]) -> "SpecNames":
+        """The names the bound specifications and Φ read with these parameter values
+        (asked on every evaluation: kept per set of parameter names)."""
         key = frozenset(values)
-        names = self._signal_names.get(key)
+        names = self._names.get(key)
         if names is None:
-            wanted = {S.X, S.H}
-            for sp in self.specs:
-                wanted |= {b.signal for b in sp.bounds} | sp.parameters()
-            if self.formula is not None:
-                wanted |= {self.formula.signal} | self.formula.upper.names()
-            names = self._signal_names[key] = tuple(sorted(wanted - key - {S.TIME}))
+            if len(self._names) >= 32:
+                self._names.clear()
+            names = self._names[key] = SpecNames.of(self, key)
         return names
+
+
+@dataclass(frozen=True)
+class SpecNames:
+    """What a specification file reads from a trace, given the names that have values."""
+
+    signals: tuple[str, ...]  # bounded signals, x and h, and expression names without a value
+    needs: dict[str, tuple[str, ...]]  # per bound specification: the signals it needs, sorted
+    missing: tuple[str, ...]  # parameters of the file without a value
+
+    @classmethod
+    def of(cls, spec: "Spec", known: frozenset[str]) -> "SpecNames":
+        wanted = {S.X, S.H}
+        needs = {}
+        for sp in spec.specs:
+            needs[sp.id] = tuple(sorted(sp.signals(set(known))))
+            wanted |= set(needs[sp.id])
+        if spec.formula is not None:
+            wanted |= {spec.formula.signal} | (spec.formula.upper.names() - known)
+        return cls(tuple(sorted(wanted - {S.TIME})), needs,
+                   tuple(sorted(n for n in spec.parameters if n not in known)))
 
 
 def load_spec(name_or_path: str | Path) -> Spec:

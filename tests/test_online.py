@@ -129,6 +129,19 @@ def test_online_equals_offline_at_the_end(trace, setup):
     check_online_equals_offline(trace, setup)
 
 
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(traces(), settings_(), st.integers(1, 7))
+def test_offline_in_small_blocks_equals_online(trace, setup, block):
+    """The offline evaluator summarises each block's margins and drops them: blocks of a few
+    samples (and so many block edges, unknown samples, violations and gaps across them)
+    give the verdicts of the online monitor, exactly."""
+    from specmon import monitor
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(monitor, "BLOCK", block)
+        check_online_equals_offline(trace, setup)
+
+
 @pytest.mark.long
 @settings(max_examples=5000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(traces(), settings_())
