@@ -5,8 +5,10 @@
 
 Part 1, per trace length: samples per second of
 
-* specmon: ``monitor.evaluate`` on a Window — Φ and the five Φi, with verdicts, robustness
-  intervals, per-sample margins and normalised margins, first violations and intervals;
+* specmon: ``monitor.evaluate`` on a Window — the verdicts of Φ and of the five Φi, each with
+  its robustness interval, worst normalised margin and first violation; and "(all read)" the
+  same with every verdict's per-sample margins, normalised margins, envelopes and violation
+  intervals read too (what the HTML report does; they are computed when first read);
 * rtamt: its discrete-time offline monitor on Φ = (Φ1 ∧ … ∧ Φ5) U (h ≤ h_f), the same folded
   expressions as text (``BoundExpression.rtamt()``); parsing not timed;
 * stlrom (Breach's C++ monitor): samples added from Python, then Φ's robustness at t = 0,
@@ -93,6 +95,14 @@ def run_specmon(window: Window):
     return verdicts[0].robustness
 
 
+def run_specmon_all_read(window: Window):
+    """The verdicts, then everything a report reads of them."""
+    verdicts = evaluate(window, PAPER, VALUES)
+    for v in verdicts:
+        v.margin, v.normalised_margin, v.envelope, list(v.intervals)
+    return verdicts[0].robustness
+
+
 # --- rtamt ----------------------------------------------------------------------------------
 def conj_text(expr, sig=lambda s: s) -> str:
     parts = []
@@ -174,7 +184,7 @@ def part1(sizes: list[int], repeat: int, min_s: float) -> None:
     rt_mon = rtamt_monitor()
     print(f"Part 1: offline robustness of Φ on the same synthetic traces (best of {repeat} batches of "
           f"≥ {min_s:g} s each; spread = slowest/fastest batch - 1)")
-    hdr = (f"{'samples':>9} | {'specmon':>12} {'spread':>6} | {'rtamt':>10} {'spread':>6} | "
+    hdr = (f"{'samples':>9} | {'specmon':>12} {'spread':>6} {'(all read)':>12} | {'rtamt':>10} {'spread':>6} | "
            f"{'stlrom':>10} {'(eval)':>10} | {'×rtamt':>7} {'×stlrom':>8} | robustness identical")
     print(hdr)
     print("-" * len(hdr))
@@ -182,6 +192,7 @@ def part1(sizes: list[int], repeat: int, min_s: float) -> None:
         cols = synthetic(n)
         win = window_of(cols)
         t_sm, r_sm, ts_sm = batches(lambda: run_specmon(win), repeat, min_s)
+        t_all, r_all, _ = batches(lambda: run_specmon_all_read(win), repeat, min_s)
         rt_repeat = repeat if n <= 100_000 else 1  # one rtamt run on 10⁶ samples takes most of a minute
         t_rt, r_rt, ts_rt = batches(lambda: run_rtamt(rt_mon, cols), rt_repeat, min_s)
         st = []
@@ -189,16 +200,18 @@ def part1(sizes: list[int], repeat: int, min_s: float) -> None:
         # stlrom timed as adding the samples + evaluating (not its parser), mean over all its runs
         t_st_eval = statistics.fmean(b for _, _, b in st)
         t_st = statistics.fmean(a + b for _, a, b in st)
-        same_rt = r_sm == r_rt
+        same_rt = r_sm == r_rt == r_all
         same_st = r_st == stlrom_convention(cols)
         spread = lambda ts: (max(ts) / min(ts) - 1) * 100 if len(ts) > 1 else float("nan")  # noqa: E731
-        print(f"{n:>9} | {n / t_sm:>10,.0f}/s {spread(ts_sm):>5.0f}% | {n / t_rt:>8,.0f}/s {spread(ts_rt):>5.0f}% | "
+        print(f"{n:>9} | {n / t_sm:>10,.0f}/s {spread(ts_sm):>5.0f}% {n / t_all:>10,.0f}/s | "
+              f"{n / t_rt:>8,.0f}/s {spread(ts_rt):>5.0f}% | "
               f"{n / t_st:>8,.0f}/s {n / t_st_eval:>8,.0f}/s | {t_rt / t_sm:>6.0f}× {t_st / t_sm:>7.0f}× | "
               f"rtamt {'==' if same_rt else '!='} specmon ({r_sm:.6g}); "
               f"stlrom {'==' if same_st else '!='} specmon's margins under its conventions ({r_st:.6g})")
-    print("specmon: all six verdicts with margins, normalised margins, first violations and intervals; "
-          "rtamt/stlrom: Φ's robustness only.\nstlrom (total) includes adding the samples from Python; "
-          "(eval) is its C++ evaluation alone.")
+    print("specmon: the six verdicts (robustness interval, worst normalised margin, first violation); "
+          "(all read): and their per-sample margins,\nnormalised margins, envelopes and violation intervals "
+          "read too; rtamt/stlrom: Φ's robustness only. The ratios are against specmon's first column.\n"
+          "stlrom (total) includes adding the samples from Python; (eval) is its C++ evaluation alone.")
 
 
 # --- part 2: a fleet batch ------------------------------------------------------------------
