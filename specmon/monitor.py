@@ -17,6 +17,10 @@ Semantics (DESIGN.md, "Specification semantics"):
   stops before h ≤ h_f) are unknown values: the robustness is then an interval
   [lower, upper] computed with the unknowns at −∞ and +∞; satisfied only if lower > 0,
   violated only if upper < 0, unknown otherwise — never satisfied by default.
+* Speed and memory: the bounds are compiled to straight-line numpy code once per parameter
+  values; the margins are evaluated in blocks and summarised for their verdicts, so an
+  evaluation keeps only Φ's margin and ψ; a verdict's per-sample arrays and violation
+  intervals are computed when first read (:class:`PerSample`, :class:`Intervals`).
 """
 
 from __future__ import annotations
@@ -236,46 +240,36 @@ class Window:
     h_uncertainty: float = 0.0
 
 
-BLOCK = 16000  # samples per block: the temporaries of the bound expressions stay in the CPU cache
+# samples per block: the bounds' temporaries stay in the CPU cache, and at 128 kB they are
+# below glibc's mmap threshold, so they come from the heap and are reused, not faulted in afresh
+BLOCK = 16000
 
 
-def spec_margins(spec: BoundSpec, columns: dict, values: dict, fold: np.ndarray | None = None):
+def spec_margins(spec: BoundSpec, columns: dict, values: dict):
     """Per-sample margin, normalised margin, bounded signal and envelope of a bound spec.
 
     Long traces are evaluated in blocks of ``BLOCK`` samples (elementwise, so the values are
-    the same): on a 10⁶-sample trace this is several times faster than whole-array temporaries,
-    which spill out of the cache (bench/bench_offline.py).  ``fold``: an array (the
-    conjunction's margin) lowered in place to this spec's margins, block by block."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return _spec_margins(spec, columns, values, fold)
-
-
-def _spec_margins(spec: BoundSpec, columns: dict, values: dict, fold: np.ndarray | None):
-    """:func:`spec_margins`, the caller holding ``np.errstate`` for the divisions."""
+    the same), whose temporaries stay in the CPU cache and come from the heap, not from fresh
+    pages (bench/bench_offline.py)."""
     bound = spec.bind(values)
     n = len(columns[bound[0][0]])
-    if n <= BLOCK:
-        out = _block_margins(bound, columns)
-        if fold is not None:
-            np.minimum(fold, out[0], out=fold)
-        return out
-    margin, norm = np.empty(n), np.empty(n)
-    env_lo = env_hi = None
-    for a in range(0, n, BLOCK):
-        part = {k: v[a:a + BLOCK] for k, v in columns.items()}
-        m, nm, (sig, lo, hi) = _block_margins(bound, part)
-        margin[a:a + BLOCK], norm[a:a + BLOCK] = m, nm
-        if fold is not None:  # while the block is in the cache
-            c = fold[a:a + BLOCK]
-            np.minimum(c, m, out=c)
-        if env_lo is None:
-            env_lo = np.empty(n) if np.ndim(lo) else lo
-            env_hi = np.empty(n) if np.ndim(hi) else hi
-        if np.ndim(lo):
-            env_lo[a:a + BLOCK] = lo
-        if np.ndim(hi):
-            env_hi[a:a + BLOCK] = hi
-    return margin, norm, (sig, env_lo, env_hi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if n <= BLOCK:
+            return _block_margins(bound, columns)
+        margin, norm = np.empty(n), np.empty(n)
+        env_lo = env_hi = None
+        for a in range(0, n, BLOCK):
+            part = {k: v[a:a + BLOCK] for k, v in columns.items()}
+            m, nm, (sig, lo, hi) = _block_margins(bound, part)
+            margin[a:a + BLOCK], norm[a:a + BLOCK] = m, nm
+            if env_lo is None:
+                env_lo = np.empty(n) if np.ndim(lo) else lo
+                env_hi = np.empty(n) if np.ndim(hi) else hi
+            if np.ndim(lo):
+                env_lo[a:a + BLOCK] = lo
+            if np.ndim(hi):
+                env_hi[a:a + BLOCK] = hi
+        return margin, norm, (sig, env_lo, env_hi)
 
 
 def _block_margins(bound: Bounds, columns: dict):
