@@ -254,14 +254,16 @@ def spec_margins(spec: BoundSpec, columns: dict, values: dict):
     bound = spec.bind(values)
     n = len(columns[bound[0][0]])
     with np.errstate(divide="ignore", invalid="ignore"):
+        fn = _margins_code(bound)
         if n <= BLOCK:
-            return _block_margins(bound, columns)
+            m, nm, env = fn(columns)
+            return m, (m / fn.scale if nm is None else nm), env
         margin, norm = np.empty(n), np.empty(n)
         env_lo = env_hi = None
         for a in range(0, n, BLOCK):
             part = {k: v[a:a + BLOCK] for k, v in columns.items()}
-            m, nm, (sig, lo, hi) = _block_margins(bound, part)
-            margin[a:a + BLOCK], norm[a:a + BLOCK] = m, nm
+            m, nm, (sig, lo, hi) = fn(part)
+            margin[a:a + BLOCK], norm[a:a + BLOCK] = m, (m / fn.scale if nm is None else nm)
             if env_lo is None:
                 env_lo = np.empty(n) if np.ndim(lo) else lo
                 env_hi = np.empty(n) if np.ndim(hi) else hi
@@ -272,12 +274,12 @@ def spec_margins(spec: BoundSpec, columns: dict, values: dict):
         return margin, norm, (sig, env_lo, env_hi)
 
 
-def _block_margins(bound: Bounds, columns: dict):
-    """Margin, normalised margin and envelope of one block, by the bounds' compiled code."""
+def _margins_code(bound: Bounds):
+    """The bounds' compiled margins, a function of a block's columns (made once)."""
     fn = bound.derived.get("margins")
     if fn is None:
         fn = bound.derived["margins"] = _compile_margins(bound)
-    return fn(columns)
+    return fn
 
 
 def _compile_margins(bound: Bounds):
@@ -288,14 +290,20 @@ def _compile_margins(bound: Bounds):
     the arithmetic in place where it can be (:class:`specmon.spec.ArrayCode`): interpreted
     instead, the tree walks and checks cost more than the arithmetic on a short trace, and
     fresh temporaries more than it on a 10⁴-sample one (bench/bench_offline.py).  The
-    caller holds ``np.errstate`` for the divisions."""
+    caller holds ``np.errstate`` for the divisions.
+
+    The function returns (margin, normalised margin, (signal, lower, upper)); for a single
+    bound of constant positive width (Φ1, Φ2) the normalised margin is None and the width is
+    the function's ``scale``: the normalised margin is margin / scale, whose minimum is the
+    margin's minimum / scale exactly (rounding is monotone), so a verdict needs no division
+    per sample."""
     code = ArrayCode()
     add = code.lines.append
 
     def ref(v) -> str:  # a variable's name, or a number made one
         return code.constant(v) if isinstance(v, float) else v
 
-    env = None
+    env = scale = None
     for k, (signal, lower, upper) in enumerate(bound):
         s = code.signal(signal)
         lo = hi = None  # a variable, or a number for a constant bound
@@ -312,7 +320,11 @@ def _compile_margins(bound: Bounds):
             add(f"{m} = np.subtract({ref(hi)}, {s})")
         if all(v is None or isinstance(v, float) for v in (lo, hi)):  # a constant width
             width = (hi - lo) if lo is not None and hi is not None else abs(hi if hi is not None else lo)
-            add(f"{n} = {m} / {ref(width)}" if width > 0 else f"{n} = np.full({m}.shape, np.nan)")
+            if len(bound) == 1 and width > 0:  # margin / width when asked (see above)
+                scale = width
+                add(f"{n} = None")
+            else:
+                add(f"{n} = {m} / {ref(width)}" if width > 0 else f"{n} = np.full({m}.shape, np.nan)")
         else:  # a width per sample: a fresh array, divided in place; unusable widths give NaN
             if lo is not None and hi is not None:
                 add(f"{w} = {ref(hi)} - {ref(lo)}")
@@ -331,7 +343,9 @@ def _compile_margins(bound: Bounds):
             add(f"np.fmin(norm, {n}, out=norm)")
         if env is None:  # scalars stay scalars (a constant bound): reports broadcast them
             env = (repr(signal), ref(lo if lo is not None else -np.inf), ref(hi if hi is not None else np.inf))
-    return code.function(f"margin, norm, ({env[0]}, {env[1]}, {env[2]})", "<margins>")
+    fn = code.function(f"margin, norm, ({env[0]}, {env[1]}, {env[2]})", "<margins>")
+    fn.scale = scale
+    return fn
 
 
 def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, str] | None = None) -> list[Verdict]:
@@ -425,10 +439,10 @@ def _gather(bound: Bounds, cols: dict, n: int, end: int, conj: np.ndarray | None
             spread_ends: tuple[np.ndarray, np.ndarray] | None, spread: float) -> "_Gathered":
     """A bound specification's margins block by block: Φ's margin (and the ends of its datum
     spread) lowered to them, and their summary over the judged samples (before ``end``)."""
-    gathered = _Gathered()
+    gathered, fn = _Gathered(), _margins_code(bound)
     for a in range(0, n, BLOCK):
         part = cols if n <= BLOCK else {k: v[a:a + BLOCK] for k, v in cols.items()}
-        m, nm, _ = _block_margins(bound, part)
+        m, nm, _ = fn(part)
         b = a + len(m)
         if conj is not None:
             np.minimum(conj[a:b], m, out=conj[a:b])
@@ -438,7 +452,10 @@ def _gather(bound: Bounds, cols: dict, n: int, end: int, conj: np.ndarray | None
             np.minimum(hi, m + spread, out=hi)
         if a < end:
             gathered.add(m[:end - a], a)
-            gathered.add_normalised(nm[:end - a])
+            if nm is None:
+                gathered.add_scaled(m[:end - a], fn.scale)
+            else:
+                gathered.add_normalised(nm[:end - a])
     return gathered
 
 
@@ -447,7 +464,7 @@ class _Gathered:
     its minimum over the known samples, how many are unknown, the first negative one; and
     the worst value of the normalised margin."""
 
-    __slots__ = ("samples", "lowest_known", "unknown", "first", "first_margin",
+    __slots__ = ("samples", "lowest_known", "unknown", "first", "first_margin", "block_low",
                  "norm_samples", "norm_plain", "norm_fmin", "norm_finite")
 
     def __init__(self):
@@ -460,7 +477,7 @@ class _Gathered:
         if not len(m):
             return
         self.samples += len(m)
-        low = float(m.min())  # NaN if any sample is unknown: one pass in the usual case
+        low = self.block_low = float(m.min())  # NaN if any sample is unknown: one pass in the usual case
         if low != low:
             unknown = np.isnan(m)
             self.unknown += int(unknown.sum())
@@ -470,6 +487,20 @@ class _Gathered:
         if self.first < 0 and low < 0:  # the first violation: the first negative sample
             i = int((m < 0).argmax())
             self.first, self.first_margin = offset + i, float(m[i])
+
+    def add_scaled(self, m: np.ndarray, scale: float) -> None:
+        """The normalised margin m / scale (scale > 0) of the block just added."""
+        if not len(m):
+            return
+        low = self.block_low / scale  # min(m / scale), exactly: rounding is monotone
+        if -np.inf < low < np.inf:  # no NaN, no infinity: nothing else to look for
+            self.norm_samples += len(m)
+            if self.norm_plain == self.norm_plain:  # NaN (an earlier block had an unknown) stays
+                self.norm_plain = min(self.norm_plain, low)
+            self.norm_fmin = min(self.norm_fmin, low)
+            self.norm_finite = min(self.norm_finite, low)
+        else:
+            self.add_normalised(m / scale)
 
     def add_normalised(self, norm: np.ndarray) -> None:
         if not len(norm):
