@@ -37,6 +37,7 @@ from .spec import ArrayCode, Bounds, BoundSpec, Spec
 from .trace import Trace
 
 SATISFIED, VIOLATED, UNKNOWN = "satisfied", "violated", "unknown"
+_min = np.minimum.reduce  # ndarray.min without its Python wrapper: called ~15 times per evaluation
 
 
 class Interval(NamedTuple):
@@ -204,7 +205,7 @@ def until_robustness(phi: np.ndarray, psi: np.ndarray) -> float:
 
 def until_interval(phi: np.ndarray, psi: np.ndarray) -> tuple[float, float, float]:
     """(known-sample value, lower, upper) of ρ(φ U ψ) with NaN meaning unknown."""
-    if len(phi) and not (np.isnan(phi.min()) or np.isnan(psi.min())):  # min is NaN iff one is: one pass
+    if len(phi) and not (np.isnan(_min(phi)) or np.isnan(_min(psi))):  # min is NaN iff one is: one pass
         r = until_robustness(phi, psi)
         return r, r, r
     phi_nan, psi_nan = np.isnan(phi), np.isnan(psi)
@@ -330,7 +331,7 @@ def _compile_margins(bound: Bounds):
                 add(f"{w} = {ref(hi)} - {ref(lo)}")
             else:
                 add(f"{w} = np.abs({ref(hi if hi is not None else lo)})")
-            add(f"if {w}.size and {w}.min() > 0:")  # the usual case: every width positive, no mask
+            add(f"if {w}.size and np.minimum.reduce({w}) > 0:")  # the usual case: every width positive, no mask
             add(f"    {n} = np.divide({m}, {w}, out={w})")
             add("else:")
             add(f"    unusable = ~({w} > 0)")
@@ -477,12 +478,12 @@ class _Gathered:
         if not len(m):
             return
         self.samples += len(m)
-        low = self.block_low = float(m.min())  # NaN if any sample is unknown: one pass in the usual case
+        low = self.block_low = float(_min(m))  # NaN if any sample is unknown: one pass in the usual case
         if low != low:
             unknown = np.isnan(m)
             self.unknown += int(unknown.sum())
             known = m[~unknown]
-            low = float(known.min()) if len(known) else np.inf
+            low = float(_min(known)) if len(known) else np.inf
         self.lowest_known = min(self.lowest_known, low)
         if self.first < 0 and low < 0:  # the first violation: the first negative sample
             i = int((m < 0).argmax())
@@ -506,7 +507,7 @@ class _Gathered:
         if not len(norm):
             return
         self.norm_samples += len(norm)
-        plain = float(norm.min())  # NaN if any sample has none
+        plain = float(_min(norm))  # NaN if any sample has none
         if -np.inf < plain < np.inf:  # no NaN, no −inf: the block's smallest is finite
             fmin = finite = plain
         else:

@@ -289,7 +289,7 @@ class BoundSpec:
     def bind(self, values: Mapping[str, float]) -> "Bounds":
         """(signal, lower, upper) per bound with these parameter values substituted; asked on
         every evaluation, so kept per set of values of the parameters the bounds name."""
-        key = tuple(values.get(k) for k in self._sorted_names)
+        key = tuple(map(values.get, self._sorted_names))
         bound = self._bound.get(key)
         if bound is None:
             if len(self._bound) >= 32:
