@@ -99,8 +99,9 @@ class PerSample:
     Kept from the evaluation instead, 12–18 arrays per evaluation stay alive until the
     verdicts go, and the memory they leave behind goes back to the OS and returns as page
     faults: a third of an evaluation at 10⁴ samples (bench/bench_offline.py).  The recipe
-    evaluates the same operations in the same order, so the arrays are those the verdict
-    was judged on, bit for bit (tests/test_monitor.py)."""
+    evaluates the same operations in the same order on the window's columns, so the arrays
+    are those the verdict was judged on, bit for bit, as long as the trace's data are not
+    changed in place in between (tests/test_rtamt_equivalence.py)."""
 
     __slots__ = ("_recipe", "_arrays")
 
