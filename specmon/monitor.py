@@ -496,24 +496,25 @@ class _Gathered:
             return
         low = self.block_low / scale  # min(m / scale), exactly: rounding is monotone
         if -np.inf < low < np.inf:  # no NaN, no infinity: nothing else to look for
-            self.norm_samples += len(m)
-            if self.norm_plain == self.norm_plain:  # NaN (an earlier block had an unknown) stays
-                self.norm_plain = min(self.norm_plain, low)
-            self.norm_fmin = min(self.norm_fmin, low)
-            self.norm_finite = min(self.norm_finite, low)
+            self._add_norm_minima(len(m), low, low, low)
         else:
             self.add_normalised(m / scale)
 
     def add_normalised(self, norm: np.ndarray) -> None:
         if not len(norm):
             return
-        self.norm_samples += len(norm)
         plain = float(_min(norm))  # NaN if any sample has none
         if -np.inf < plain < np.inf:  # no NaN, no −inf: the block's smallest is finite
             fmin = finite = plain
         else:
             fmin = float(np.fmin.reduce(norm))  # the smallest non-NaN value (NaN if none)
             finite = float(np.min(norm, where=np.isfinite(norm), initial=np.inf))
+        self._add_norm_minima(len(norm), plain, fmin, finite)
+
+    def _add_norm_minima(self, samples: int, plain: float, fmin: float, finite: float) -> None:
+        """A block's plain minimum (NaN if a sample has none), smallest non-NaN value and
+        smallest finite value, into the running ones."""
+        self.norm_samples += samples
         if plain != plain or self.norm_plain != self.norm_plain:
             self.norm_plain = np.nan
         else:
@@ -649,9 +650,11 @@ def _window_end(psi: np.ndarray | None, n: int) -> tuple[bool, int]:
     """(ψ ≥ 0 met?, index of the first sample where it is, else n)."""
     if psi is None:
         return False, n
+    if not len(psi):
+        return False, n
     done = psi >= 0
-    i = int(done.argmax()) if len(done) else 0
-    return (True, i) if len(done) and done[i] else (False, n)
+    i = int(done.argmax())
+    return (True, i) if done[i] else (False, n)
 
 
 def _negative_runs(margin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

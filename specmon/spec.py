@@ -89,12 +89,18 @@ class Expression:
     def bind(self, params: Mapping[str, float]) -> "BoundExpression":
         # the same parameter values give the same folded expression: kept (a few per expression)
         key = tuple((k, params[k]) for k in sorted(self.names()) if k in params)
-        bound = self._bound.get(key)
-        if bound is None:
-            if len(self._bound) >= 32:
-                self._bound.clear()
-            bound = self._bound[key] = BoundExpression(_fold(self.tree, params), self.text)
-        return bound
+        return _kept(self._bound, key, lambda: BoundExpression(_fold(self.tree, params), self.text))
+
+
+def _kept(store: dict, key, make):
+    """``store[key]``, made on first use: what is derived from a set of parameter values,
+    asked on every evaluation; at most 32 kept (a run uses a few sets)."""
+    value = store.get(key)
+    if value is None:
+        if len(store) >= 32:
+            store.clear()
+        value = store[key] = make()
+    return value
 
 
 class BoundExpression:
@@ -289,15 +295,9 @@ class BoundSpec:
     def bind(self, values: Mapping[str, float]) -> "Bounds":
         """(signal, lower, upper) per bound with these parameter values substituted; asked on
         every evaluation, so kept per set of values of the parameters the bounds name."""
-        key = tuple(map(values.get, self._sorted_names))
-        bound = self._bound.get(key)
-        if bound is None:
-            if len(self._bound) >= 32:
-                self._bound.clear()
-            bound = self._bound[key] = Bounds(
-                (b.signal, b.lower.bind(values) if b.lower is not None else None,
-                 b.upper.bind(values) if b.upper is not None else None) for b in self.bounds)
-        return bound
+        return _kept(self._bound, tuple(map(values.get, self._sorted_names)), lambda: Bounds(
+            (b.signal, b.lower.bind(values) if b.lower is not None else None,
+             b.upper.bind(values) if b.upper is not None else None) for b in self.bounds))
 
     @cached_property
     def _sorted_names(self) -> tuple[str, ...]:
@@ -367,12 +367,7 @@ class Spec:
         """The names the bound specifications and Φ read with these parameter values
         (asked on every evaluation: kept per set of parameter names)."""
         key = frozenset(values)
-        names = self._names.get(key)
-        if names is None:
-            if len(self._names) >= 32:
-                self._names.clear()
-            names = self._names[key] = SpecNames.of(self, key)
-        return names
+        return _kept(self._names, key, lambda: SpecNames.of(self, key))
 
 
 @dataclass(frozen=True)
@@ -393,7 +388,7 @@ class SpecNames:
         if spec.formula is not None:
             wanted |= {spec.formula.signal} | (spec.formula.upper.names() - known)
         return cls(tuple(sorted(wanted - {S.TIME})), needs,
-                   tuple(sorted(n for n in spec.parameters if n not in known)))
+                   tuple(sorted(spec.missing(known))))
 
 
 def load_spec(name_or_path: str | Path) -> Spec:
