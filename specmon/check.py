@@ -27,7 +27,7 @@ from .spec import Spec
 from .stl import evaluate_stl
 from .trace import Datum, Finding, Trace
 from .verdict import VSO_UNKNOWN, gap_in_data
-from .units import FT
+from .units import FT, KT
 
 DEFAULT_GATE_M = 1000 * FT
 
@@ -158,7 +158,7 @@ def _airspeed_basis(framed: Trace, rw: Runway, opts: CheckOptions, notes: list[s
         headwind, crosswind = wind_components(opts.wind, rw)
         basis = "ground speed + wind"
         notes.append(f"Φ1 judged on airspeed: ground speed plus the {headwind:+.1f} m/s headwind component of "
-                     f"the wind {wdir:03.0f}°/{wspd / 0.514444:.0f} kt (crosswind {crosswind:+.1f} m/s)")
+                     f"the wind {wdir:03.0f}°/{wspd / KT:.0f} kt (crosswind {crosswind:+.1f} m/s)")
     airspeed = d[S.AIRSPEED].to_numpy(dtype=float) if S.AIRSPEED in d.columns else np.full(len(d), np.nan)
     measured = np.isfinite(airspeed)
     u = approach_u(d[S.U].to_numpy(dtype=float), airspeed, opts.wind, rw)

@@ -10,7 +10,7 @@ from ..check import DEFAULT_GATE_M, CheckOptions
 from ..errors import InputError
 from ..runways import RunwayDatabase, runway_from_file, runway_from_threshold
 from ..spec import load_spec
-from ..units import FT, parse_quantity
+from ..units import FT, KT, parse_quantity
 
 
 def add_judging_options(p: argparse.ArgumentParser, runway: bool = True) -> None:
@@ -49,21 +49,30 @@ def add_judging_options(p: argparse.ArgumentParser, runway: bool = True) -> None
 
 
 _METAR_WIND = re.compile(r"\b(\d{3}|VRB)(\d{2,3})(?:G\d{2,3})?(KT|MPS)\b")
+_DIRECTION = re.compile(r"\s*\d{1,3}(?:\.\d+)?\s*")
+WIND_FORMS = "DIR/SPEED (deg true the wind blows from; kt unless a unit is given: 250/12, 240/10kt, 90/5m/s) " \
+             "or a METAR with its wind group (25012KT)"
 
 
 def parse_wind(text: str) -> tuple[float, float]:
-    """'250/12' (deg, kt) or a METAR group '25012KT' -> (from deg true, m/s)."""
-    m = re.fullmatch(r"\s*(\d{1,3}(?:\.\d+)?)\s*/\s*(\d+(?:\.\d+)?)\s*([a-zA-Z/]*)\s*", text)
-    if m:
-        return float(m.group(1)) % 360.0, parse_quantity(m.group(2) + (m.group(3) or "kt"))
+    """The one wind grammar of the command line (check, live and sim): ``DIR/SPEED`` with
+    an optional unit (kt by default) or a METAR's wind group -> (from, deg true; m/s)."""
+    direction, sep, speed = text.partition("/")
+    if sep and _DIRECTION.fullmatch(direction):
+        try:
+            d, s = float(direction), parse_quantity(speed, default_unit="kt")
+        except ValueError as exc:
+            raise InputError(str(exc), "--wind") from None
+        if not 0.0 <= d <= 360.0 or s < 0:
+            raise InputError(f"direction must be 0..360 and speed >= 0, got {text!r}", "--wind")
+        return d % 360.0, s
     m = _METAR_WIND.search(text)
     if m:
         if m.group(1) == "VRB":
-            raise InputError("variable wind (VRB) has no direction to correct ground speed with", "--wind", text)
-        speed = float(m.group(2)) * (0.514444 if m.group(3) == "KT" else 1.0)
-        # METAR directions are true for the wind group
-        return float(m.group(1)) % 360.0, speed
-    raise InputError("expected DIR/SPEED (e.g. 250/12, kt) or a METAR with a wind group (25012KT)", "--wind", repr(text))
+            raise InputError(f"variable wind (VRB) has no direction to correct ground speed with: {text!r}", "--wind")
+        speed_ms = float(m.group(2)) * (KT if m.group(3) == "KT" else 1.0)
+        return float(m.group(1)) % 360.0, speed_ms  # METAR directions are true for the wind group
+    raise InputError(f"expected {WIND_FORMS}; got {text!r}", "--wind")
 
 
 def parse_sets(items: list[str]) -> dict[str, float]:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..units import parse_quantity
+from .common import parse_wind as common_wind
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -59,21 +60,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def parse_wind(text: str | None, turbulence: str = "none"):
+    """The simulated wind from ``--wind`` (the command line's one wind grammar) and ``--turbulence``."""
     from specmon.sim.airframe import Wind
 
     if not text:
         return Wind(turbulence=turbulence)
-    direction, sep, speed = text.partition("/")
-    if not sep:
-        raise InputError(f"expected DIR/SPEED (e.g. 240/10kt), got {text!r}", "--wind")
-    try:
-        d = float(direction)
-        s = parse_quantity(speed, default_unit="kt")
-    except ValueError as exc:
-        raise InputError(str(exc), "--wind") from None
-    if not 0.0 <= d <= 360.0 or s < 0:
-        raise InputError(f"direction must be 0..360 and speed >= 0, got {text!r}", "--wind")
-    return Wind(direction_deg=d, speed_ms=s, turbulence=turbulence)
+    direction, speed = common_wind(text)
+    return Wind(direction_deg=direction, speed_ms=speed, turbulence=turbulence)
 
 
 def state_source(args):
