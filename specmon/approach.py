@@ -37,6 +37,8 @@ ON_RUNWAY_HEADING_DEG = 60.0  # on the runway itself (the roll-out) the track ma
 MIN_RUNWAY_WIDTH_M = 45.0  # the on-runway test's half-width, at least (the database's widths vary)
 UNKNOWN_LENGTH_M = 3000.0  # a runway of unknown length, for the on-runway test
 GO_AROUND_CLIMB_M = 150.0  # climbing this far above the lowest point: the approach was abandoned
+MIN_WINDOW_SAMPLES = 3  # a final-approach window of fewer samples is not judged
+GO_AROUND_END = "go-around (lowest point; h ≤ h_f never reached)"  # how such a window ends
 MERGE_GAP_S = 30.0  # aligned runs closer than this are one approach
 SEARCH_RADIUS_M = 30_000.0
 DATUM_MAX_UNCERTAINTY_M = 30.0  # beyond this (100 ft) heights are not used at all
@@ -344,6 +346,20 @@ def qnh_datum(qnh_hpa: float) -> Datum:
 
 def usable(datum: Datum) -> bool:
     return datum.resolved and datum.uncertainty_m <= DATUM_MAX_UNCERTAINTY_M
+
+
+def window_too_short(gate_text: str, end_text: str, samples: int) -> str | None:
+    """Why a window of ``samples`` samples is not judged, or None when it is long enough."""
+    if samples >= MIN_WINDOW_SAMPLES:
+        return None
+    return (f"the final-approach window ({gate_text} to {end_text}) holds {samples} sample(s); "
+            f"at least {MIN_WINDOW_SAMPLES} are needed")
+
+
+def ground_altitude(x, runway: Runway, datum: Datum):
+    """The source altitude of an on-ground sample that has none (Flightradar24 writes 0
+    there): on the runway at ``x``, in the source's datum (``datum`` resolved)."""
+    return runway.elevation_at(x) - datum.offset_m
 
 
 def height_unknown(datum: Datum) -> str:

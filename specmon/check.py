@@ -17,7 +17,8 @@ from . import __version__
 from . import signals as S
 from .aircraft import AircraftProfile, lookup
 from .airspeed import approach_u, wind_components
-from .approach import Segment, WindowGate, estimate_datum, find_approaches, height_unknown, usable
+from .approach import (GO_AROUND_END, Segment, WindowGate, estimate_datum, find_approaches, ground_altitude,
+                       height_unknown, usable, window_too_short)
 from .errors import InputError
 from .monitor import Window, evaluate
 from .quality import clean, default_max_gap, gaps
@@ -26,7 +27,7 @@ from .runways import Runway, RunwayDatabase
 from .spec import Spec
 from .stl import evaluate_stl
 from .trace import Datum, Finding, Trace
-from .verdict import VSO_UNKNOWN, gap_in_data
+from .verdict import OPEN_END, VSO_UNKNOWN, gap_in_data
 from .units import FT, KT
 
 DEFAULT_GATE_M = 1000 * FT
@@ -130,7 +131,8 @@ def _judge_approach(cleaned: Trace, seg: Segment, index: int, runway_source: str
 
 
 def _ground_altitudes(part: Trace, rw: Runway, datum: Datum) -> Trace:
-    """On-ground samples without an altitude (Flightradar24 writes 0 there) sit on the runway."""
+    """On-ground samples without an altitude (Flightradar24 writes 0 there) sit on the runway
+    (:func:`specmon.approach.ground_altitude`)."""
     d = part.data
     if S.ONGROUND not in d.columns or not datum.resolved:
         return part
@@ -141,7 +143,7 @@ def _ground_altitudes(part: Trace, rw: Runway, datum: Datum) -> Trace:
 
     x, _, _ = position(d[S.LAT], d[S.LON], np.zeros(len(d)), rw)
     d = d.copy()
-    d.loc[hole, S.ALT] = rw.elevation_at(x[hole]) - datum.offset_m
+    d.loc[hole, S.ALT] = ground_altitude(x[hole], rw, datum)
     return part.with_(data=d)
 
 
@@ -171,9 +173,6 @@ def _airspeed_basis(framed: Trace, rw: Runway, opts: CheckOptions, notes: list[s
         notes.append("Φ1 judged on ground speed (no --wind given): u is the along-approach ground speed")
     d[S.U] = u
     return framed.with_(data=d, airspeed_basis=basis)
-
-
-MIN_WINDOW_SAMPLES = 3
 
 
 def window_gate(framed: Trace, values: dict, opts: CheckOptions, heights_known: bool = True) -> WindowGate:
@@ -209,10 +208,10 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
         end_text = gate.end_text
     elif seg.outcome == "go-around":
         end = g + int(np.nanargmin(h[g:n_seg]))
-        end_text = "go-around (lowest point; h ≤ h_f never reached)"
+        end_text = GO_AROUND_END
     else:
         end = n_seg - 1
-        end_text = "the data end before h ≤ h_f"
+        end_text = OPEN_END
         open_end = True
     # the window starts where the aircraft last entered the gate before the end: an aircraft
     # that climbs back out (a model's aerobatics, a circuit) restarts its final approach
@@ -221,9 +220,9 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
     win = framed.rows(g, end + 1)
     if not heights_known:
         psi = psi_all[g:end + 1]
-    if len(win) < MIN_WINDOW_SAMPLES:
-        raise InputError(f"the final-approach window ({gate_text} to {end_text}) holds {len(win)} sample(s); "
-                         f"at least {MIN_WINDOW_SAMPLES} are needed", framed.source)
+    too_short = window_too_short(gate_text, end_text, len(win))
+    if too_short:
+        raise InputError(too_short, framed.source)
     wt = win.t
     max_gap = opts.max_gap_s or default_max_gap(framed.t)
     gap_after = gaps(wt, max_gap)

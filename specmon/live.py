@@ -45,15 +45,14 @@ import pandas as pd
 from . import approach, frame, quality
 from . import signals as S
 from .airspeed import approach_u
-from .approach import Alignment, WindowGate
+from .approach import Alignment, WindowGate, ground_altitude
 from .runways import Runway, haversine_m
 from .spec import Spec
 from .trace import Datum, Trace
 from .units import FT
-from .verdict import SATISFIED, UNKNOWN, VIOLATED, Verdict, gap_in_data
+from .verdict import OPEN_END, SATISFIED, UNKNOWN, VIOLATED, Verdict, gap_in_data
 
 GEODETIC = (S.TIME, S.LAT, S.LON, S.ALT, S.GROUNDSPEED, S.TRACK, S.VERTICAL_RATE, S.ONGROUND)
-SEGMENT_WAIT_S = 120.0  # after the last aligned sample: time to see whether it climbs away
 PARALLEL_GATE_S = 60.0  # after establishment: how long another runway's gate is looked for
 RELEAD_EVERY = 8  # samples between re-choosing the closest runway (a median over the approach)
 PSI = "__psi"  # the sample key of ψ when the window ends by distance (heights unknown)
@@ -147,6 +146,7 @@ class Completed(Event):
     samples: pd.DataFrame  # everything kept of this aircraft, geodetic
     counters: dict[str, int]
     window: "WindowSpan | None" = None  # the samples the lead runway's monitor judged
+    not_judged: str = ""  # why the window was not judged (too few samples; then no verdicts)
 
     def trace(self, source: str, fmt: str, alt_datum: str) -> Trace:
         return Trace(self.samples.reset_index(drop=True), source=source, format=fmt,
@@ -206,6 +206,7 @@ class Candidate:
     alignment: Alignment
     states: dict = field(default_factory=dict)
     window: WindowSpan = field(default_factory=WindowSpan)
+    early: list = field(default_factory=list)  # verdict changes held until the window may be judged
     near_abs_y: list = field(default_factory=list)
     last_abs_y: float = math.inf
     last_frame: tuple[float, float, float] = (math.nan, math.nan, math.nan)  # x, y, h
@@ -255,11 +256,17 @@ class AircraftTrack:
     gap_marked: bool = False
     decided_t: float | None = None
     ground_count: int = 0
-    rearm_t: float = -math.inf
+    # after an approach: its last aligned sample; another approach starts only after more than
+    # MERGE_GAP_S without one (offline: aligned runs closer than that are one approach)
+    aligned_until: float | None = None
     established_t: float = -math.inf
     relead_count: int = 0
     held: dict | None = None  # the latest sample, until the next says whether it is a spike
     before_held: dict | None = None
+    # cleaned samples without a climb rate, until the next cleaned one gives it (offline: the
+    # derivative of h), and the cleaned sample before them
+    unrated: deque = field(default_factory=deque)
+    last_clean: dict | None = None
     _gap_cache: tuple | None = None
     counters: dict = field(default_factory=lambda: {"samples": 0, "fed": 0, "duplicate": 0, "backwards": 0,
                                                     "stale_position": 0, "spike": 0, "gaps": 0})
@@ -394,21 +401,47 @@ class LiveSession:
             if tr.before_held is not None and _spike(tr.before_held, held, sample):
                 tr.counters["spike"] += 1
             else:
-                events.extend(self._process(tr, held))
+                events.extend(self._cleaned(tr, held))
         tr.before_held = held
         return events
 
+    def _cleaned(self, tr: AircraftTrack, sample: dict | None) -> list[Event]:
+        """The cleaned samples in order.  One without a climb rate (and without body-frame
+        velocities) waits for the next cleaned sample: offline its w is the derivative of h,
+        a central difference between its neighbours (:func:`specmon.frame.derivative`), one-
+        sided at the end of the data (``sample`` None: the end)."""
+        events: list[Event] = []
+        if sample is not None:
+            tr.unrated.append(sample)
+        while tr.unrated:
+            s = tr.unrated[0]
+            if _needs_climb(s):
+                if len(tr.unrated) < 2 and sample is not None:
+                    break
+                after = tr.unrated[1] if len(tr.unrated) > 1 else None
+                s = dict(s, **{_NEIGHBOURS: (tr.last_clean, after)})
+            tr.last_clean = tr.unrated.popleft()
+            events.extend(self._process(tr, s))
+        return events
+
     def _release(self, tr: AircraftTrack) -> list[Event]:
-        """The held sample goes on (the last of a track is never a spike, as offline)."""
+        """The held sample goes on (the last of a track is never a spike, as offline), and the
+        samples waiting for their climb rate with it (the end of the data)."""
         held, tr.held = tr.held, None
         tr.before_held = held if held is not None else tr.before_held
-        return self._process(tr, held) if held is not None else []
+        events = self._cleaned(tr, held) if held is not None else []
+        return events + self._cleaned(tr, None)
 
     def _process(self, tr: AircraftTrack, sample: dict) -> list[Event]:
         events: list[Event] = []
         t = float(sample[S.TIME])
         if tr.phase == "tracking":
-            if t >= tr.rearm_t:
+            if tr.aligned_until is not None:
+                if self._aligned_any(sample):
+                    tr.aligned_until = t
+                elif t - tr.aligned_until > approach.MERGE_GAP_S:
+                    tr.aligned_until = None  # it has left the last approach: ready for another
+            if tr.aligned_until is None:
                 est = self._establish(tr, sample)
                 if est is not None:
                     events.append(est)
@@ -423,8 +456,11 @@ class LiveSession:
         return events
 
     def _frame(self, sample: dict, rw: Runway) -> tuple[float, float, float]:
-        alt = _num(sample.get(S.ALT)) + self.config.datum.offset_m
-        x, y, h = frame.position(sample[S.LAT], sample[S.LON], alt, rw)
+        datum = self.config.datum
+        alt = _num(sample.get(S.ALT))
+        x, y, h = frame.position(sample[S.LAT], sample[S.LON], alt + datum.offset_m, rw)
+        if math.isnan(alt) and datum.resolved and _truthy(sample.get(S.ONGROUND)):
+            h = ground_altitude(x, rw, datum) + datum.offset_m - rw.elevation_m  # on the runway, as offline
         return float(x), float(y), float(h)
 
     def _aligned(self, sample: dict, rw: Runway) -> tuple[bool, float, float, float]:
@@ -435,6 +471,19 @@ class LiveSession:
         x, y, h = self._frame(sample, rw)
         rel = alignment.relative(_num(sample.get(S.TRACK)))
         return bool(x > 0.0 and alignment.on_final(x, y, h, rel)), x, y, h
+
+    def _aligned_any(self, sample: dict) -> bool:
+        """Aligned with any runway (:meth:`Alignment.aligned`, on the runway too)."""
+        trk = _num(sample.get(S.TRACK))
+        for rw in self._runways:
+            alignment = self._alignments[rw.name]
+            rel = alignment.relative(trk)
+            if not (alignment.heading_along(rel) or abs(rel) < approach.ON_RUNWAY_HEADING_DEG):
+                continue
+            x, y, h = self._frame(sample, rw)
+            if alignment.aligned(x, y, h, rel):
+                return True
+        return False
 
     def _establish(self, tr: AircraftTrack, sample: dict) -> Established | None:
         if not self._runways or _truthy(sample.get(S.ONGROUND)):
@@ -502,13 +551,29 @@ class LiveSession:
         else:
             gs, trk = _num(sample.get(S.GROUNDSPEED)), _num(sample.get(S.TRACK))
             climb = _num(sample.get(S.VERTICAL_RATE))
+            if math.isnan(climb) and _NEIGHBOURS in sample:  # as Trace.in_frame: the derivative of h
+                climb = self._climb(sample, h, rw)
             u, v, w = (float(a) for a in frame.ground_velocity(gs, trk, climb, rw))
             u = float(approach_u(u, _num(sample.get(S.AIRSPEED)), self.config.wind, rw))
-        out = {k: val for k, val in sample.items() if k not in GEODETIC or k == S.TIME}
+        out = {k: val for k, val in sample.items() if (k not in GEODETIC or k == S.TIME) and k != _NEIGHBOURS}
         out.update({S.TIME: float(sample[S.TIME]), S.X: x, S.Y: y, S.H: h, S.U: u, S.V: v, S.W: w})
         if not self.gate.heights_known:
             out[PSI] = float(self.gate.psi(x))  # the window ends by distance, as offline
         return out
+
+    def _climb(self, sample: dict, h: float, rw: Runway) -> float:
+        """dh/dt at ``sample`` from its cleaned neighbours, as :func:`specmon.frame.derivative`
+        computes it on the offline trace (central inside, one-sided at an end)."""
+        before, after = sample[_NEIGHBOURS]
+        rows = [r for r in (before, after) if r is not None]
+        if not rows:
+            return math.nan
+        t = [float(r[S.TIME]) for r in rows]
+        hs = [self._frame(r, rw)[2] for r in rows]
+        at = 1 if before is not None else 0  # the sample's place among its neighbours
+        t.insert(at, float(sample[S.TIME]))
+        hs.insert(at, h)
+        return float(frame.derivative(np.array(t), np.array(hs))[at])
 
     def _feed(self, tr: AircraftTrack, sample: dict) -> list[Event]:
         events: list[Event] = []
@@ -568,9 +633,14 @@ class LiveSession:
         elif approach.climbed_away(h, lead.min_h) or h > approach.MAX_APPROACH_H_M:
             # climbing away well above the lowest point: a go-around, the window ends there
             events.append(self._complete(tr, "go-around", open_end=False))
-        elif lead.segment_end_t is not None and t - lead.segment_end_t > SEGMENT_WAIT_S:
-            # left the approach without climbing away: judged up to its last aligned sample
-            events.append(self._complete(tr, "left the approach", open_end=True))
+        elif lead.segment_end_t is not None and self._gated(sample, exclude=set()):
+            # left the approach without climbing away (so far), and now on another one: the
+            # first is judged up to its last aligned sample, as a track that stops there.
+            # Until then it may still climb away (offline: anywhere in the rest of the track)
+            events.append(self._complete(tr, "left the approach", open_end=True, rearm=False))
+            est = self._establish(tr, sample)
+            if est is not None:
+                events += [est] + self._feed(tr, sample)
         return events
 
     def _commit(self, tr: AircraftTrack, c: Candidate, ready) -> list[Event]:
@@ -590,12 +660,17 @@ class LiveSession:
                     c.monitor.mark_gap(item)
             elif not self.gate.inside(item[S.X], item[S.H]):
                 if c.window.samples:
-                    c.monitor, c.window, c.states = self._new_monitor(), WindowSpan(), {}
+                    c.monitor, c.window, c.states, c.early = self._new_monitor(), WindowSpan(), {}, []
                     if c is tr.lead:
                         events.append(WindowRestarted(tr.key, item[S.TIME], c.runway, item[S.X], item[S.H]))
             else:
                 c.window.add(item[S.TIME])
-                events.extend(self._changes(tr, c, c.monitor.update(item)))
+                changes = self._changes(tr, c, c.monitor.update(item))
+                if c.window.samples < approach.MIN_WINDOW_SAMPLES:
+                    c.early.extend(changes)  # a shorter window is not judged (offline neither)
+                else:
+                    events.extend(c.early + changes)
+                    c.early = []
         del c.pending[:n]
         return events
 
@@ -710,9 +785,12 @@ class LiveSession:
                 events.append(self._complete(tr, "closed", open_end=tr.phase == "established"))
         return events
 
-    def _complete(self, tr: AircraftTrack, reason: str, open_end: bool) -> Completed:
+    def _complete(self, tr: AircraftTrack, reason: str, open_end: bool, rearm: bool = True) -> Completed:
+        """The end of an approach: its verdicts, and the track ready for another one (after
+        ``rearm``: not before it has left this one)."""
         self._relead(tr, tr.last_t, force=True)  # the runway the whole approach fits best
         verdicts: list[Verdict] = []
+        not_judged = ""
         for c in tr.candidates:
             if c.silence is not None:  # silent to the end: the data end there, offline no gap
                 c.silence.reword("", c.monitor)
@@ -725,21 +803,31 @@ class LiveSession:
                 c.pending.clear()
             v = c.monitor.finish(open_end and not c.done)
             if c is tr.lead:
-                verdicts = v
+                end = self.gate.end_text if c.done else approach.GO_AROUND_END if reason == "go-around" else OPEN_END
+                not_judged = approach.window_too_short(self.gate.text, end, c.window.samples) or ""
+                verdicts = [] if not_judged else v
+        last_aligned = max((c.last_aligned_t for c in tr.candidates), default=tr.last_t)
         done = Completed(tr.key, tr.last_t, reason, tr.label, dict(tr.aircraft), tr.runway, verdicts,
-                         tr.all_samples(), dict(tr.counters), tr.lead.window if tr.lead else None)
+                         tr.all_samples(), dict(tr.counters), tr.lead.window if tr.lead else None, not_judged)
         self.counters["completed"] += 1
         # start over: the aircraft may fly another approach; not before it has left this one
         tr.history = deque()
         tr.approach = []
         tr.phase, tr.candidates, tr.lead = "tracking", [], None
         tr.decided_t, tr.ground_count, tr.stale, tr.gap_marked = None, 0, False, False
-        tr.rearm_t = tr.last_t + 120.0
+        tr.aligned_until = last_aligned if rearm else None
         return done
 
     # --- reading ------------------------------------------------------------------------------
     def in_progress(self) -> list[AircraftTrack]:
         return [tr for tr in self.tracks.values() if tr.phase != "tracking"]
+
+
+_NEIGHBOURS = "__neighbours"  # a sample's cleaned neighbours, for its climb rate (not a signal)
+
+
+def _needs_climb(sample: dict) -> bool:
+    return S.BODY_U not in sample and math.isnan(_num(sample.get(S.VERTICAL_RATE)))
 
 
 def _spike(before: dict, sample: dict, after: dict) -> bool:

@@ -1,25 +1,19 @@
-"""The live session engine in-process (no sockets): the online verdicts of every real OpenSky
-flight against the offline checker, runway detection, staleness and the memory bound."""
+"""The live session engine in-process (no sockets): runway detection, staleness and the memory
+bound (live against offline on every real flight: tests/test_live_equivalence.py)."""
 
-import glob
 import math
 
 import pandas as pd
-import pytest
 
-from specmon.adapters import opensky
 from specmon import signals as S
 from specmon.check import CheckOptions, check_trace
-from specmon.errors import InputError
 from specmon.live import Completed, Established, LiveConfig, LiveSession, Stale
 from specmon.runways import RunwayDatabase, destination
 from specmon.spec import load_spec
 from specmon.trace import Trace
-from specmon.approach import qnh_datum
 
 SPEC = load_spec("paper")
 DB = RunwayDatabase.bundled()
-QNH = 1028.0
 VSO = 60.0
 
 
@@ -27,56 +21,6 @@ def values(vso=VSO):
     v = SPEC.values()
     v["V_so"] = vso
     return v
-
-
-def replay(trace, cfg):
-    session = LiveSession(cfg)
-    events = []
-    for row in trace.data.to_dict("records"):
-        events += session.add("k", row, trace.aircraft)
-        events += session.tick(session.clock)
-    events += session.close()
-    return events, session
-
-
-@pytest.mark.parametrize("path", sorted(glob.glob("/work/shared/flights/opensky/*.csv")),
-                         ids=lambda p: p.rsplit("/", 1)[-1][:7])
-def test_every_real_flight_online_equals_offline(path):
-    trace = opensky.read(path)[0]
-    opts = CheckOptions(spec=SPEC, vso_mps=VSO, qnh_hpa=QNH)
-    try:
-        res = check_trace(trace, opts)
-    except InputError as exc:
-        # WZZ1305: "approach to LFOB/30 not judged: the window holds 1 sample": live, the same
-        # approach may be established, and its report (the offline checker on what it kept) says so too
-        airport = str(exc).split("approach to ")[1].split("/")[0]
-        cfg = LiveConfig(spec=SPEC, values=values(), runways=DB.airport(airport),
-                         datum=qnh_datum(QNH))
-        events, _ = replay(trace, cfg)
-        for e in events:
-            if isinstance(e, Completed):
-                with pytest.raises(InputError):
-                    check_trace(e.trace("live", "opensky", trace.alt_datum), opts)
-        return
-    airports = sorted({a.runway.airport for a in res.approaches})
-    cfg = LiveConfig(spec=SPEC, values=values(), runways=[r for a in airports for r in DB.airport(a)],
-                     datum=qnh_datum(QNH))
-    events, session = replay(trace, cfg)
-    done = [e for e in events if isinstance(e, Completed)]
-    assert [e.runway.name for e in done] == [a.runway.name for a in res.approaches]
-    for live, off in zip(done, res.approaches):
-        on = [(v.id, v.status) for v in live.verdicts[:6]]
-        want = [(v.id, v.status) for v in off.verdicts[:6]]
-        if live.reason == "left the approach" and off.outcome == "go-around":
-            # the offline outcome looks at the whole rest of the track for the climb; live waits
-            # SEGMENT_WAIT_S: what it decided agrees, what it left unknown may be decided offline
-            assert all(a == b or a[1] == "unknown" for a, b in zip(on, want))
-            continue
-        assert on == want
-        for a, b in zip(live.verdicts[:6], off.verdicts[:6]):
-            if a.status != "unknown":
-                assert a.robustness == pytest.approx(b.robustness, abs=1e-9)
-    assert not session.in_progress()
 
 
 def synthetic(runway, n=300, dt=1.0, u=70.0, x0=8000.0, t0=1.7e9, silent=None):

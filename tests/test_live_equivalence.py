@@ -1,0 +1,267 @@
+"""Live equals offline: the same trace fed to the live session sample by sample and to the
+offline checker gives the same approaches -- runway, window (first and last sample, how many),
+verdicts (status, robustness interval, reason) -- on every real flight of the repository and on
+generated ones (a 100-m strip, go-arounds, gaps, spikes, unknown heights, no climb rate).
+
+The live session is configured as a user would run `specmon live` for the flight: the runways
+of the airport it flies to (--airport), the same specification, V_so, datum, wind and gate.
+"""
+
+from __future__ import annotations
+
+import glob
+import math
+from dataclasses import replace
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from specmon import signals as S
+from specmon.adapters import read_tracks
+from specmon.approach import qnh_datum
+from specmon.check import CheckOptions, check_trace
+from specmon.errors import InputError
+from specmon.live import MSL, Completed, LiveConfig, LiveSession
+from specmon.runways import Runway, RunwayDatabase, destination, runway_from_file
+from specmon.spec import load_spec
+from specmon.trace import Datum, Trace
+
+from datapaths import FR24, MAVLINK, OPENSKY, REPO, SHARED
+
+DB = RunwayDatabase.bundled()
+PAPER = load_spec("paper")
+F3A_SPEC = load_spec(str(REPO / "flights" / "f3a_spec.toml"))
+STRIP = runway_from_file(REPO / "flights" / "f3a_strip.toml")
+QNH = 1028.0  # hPa, Paris on 2021-10-07 (the touchdown datum of the landed flights)
+VSO = 60.0
+
+
+# --- the two sides ----------------------------------------------------------------------------
+def offline(trace: Trace, opts: CheckOptions):
+    """(judged approaches, windows too short to judge) of the offline checker, in time order.
+    (An approach that never passes the gate has no window: live, it never establishes.)"""
+    try:
+        result = check_trace(trace, opts)
+    except InputError as exc:  # nothing judged: the reason of the first approach, if any
+        return [], [exc.problem] if "sample(s); at least" in exc.problem else []
+    return result.approaches, [f.message for f in result.quality if f.kind == "approach" and "sample(s)" in f.message]
+
+
+def live(trace: Trace, cfg: LiveConfig) -> list[Completed]:
+    session = LiveSession(cfg)
+    events = []
+    for row in trace.data.to_dict("records"):
+        events += session.add("k", row, trace.aircraft)
+        events += session.tick(session.clock)
+    events += session.close()
+    assert not session.in_progress()
+    return sorted((e for e in events if isinstance(e, Completed)), key=lambda e: e.window.t_start)
+
+
+def assert_equal(trace: Trace, opts: CheckOptions, cfg: LiveConfig) -> list:
+    judged, skipped = offline(trace, opts)
+    done = live(trace, cfg)
+    live_judged = [d for d in done if not d.not_judged]
+    live_skipped = [d for d in done if d.not_judged]
+    assert [a.runway.name for a in judged] == [d.runway.name for d in live_judged]
+    assert [s.split("not judged: ")[-1] for s in skipped] == [d.not_judged for d in live_skipped]
+    for a, d in zip(judged, live_judged):
+        w = a.window
+        assert (w.t_start, w.t_end, w.samples) == (d.window.t_start, d.window.t_end, d.window.samples), a.runway.name
+        assert len(d.verdicts) == len(a.verdicts) - len(opts.spec.stl)  # the user's STL: offline only
+        for off, on in zip(a.verdicts, d.verdicts):
+            assert (on.id, on.status, on.reason) == (off.id, off.status, off.reason)
+            for k in ("robustness", "lower", "upper"):
+                x, y = getattr(off, k), getattr(on, k)
+                assert (x is None) == (y is None), (off.id, k, x, y)
+                if x is not None:
+                    assert y == pytest.approx(x, abs=1e-9, rel=1e-12) or (math.isinf(x) and x == y), (off.id, k)
+            if off.first_violation is not None:
+                assert on.first_violation["t"] == off.first_violation["t"]
+    return judged
+
+
+def adsb_config(airports, datum=None, **kw) -> LiveConfig:
+    values = PAPER.values()
+    values["V_so"] = VSO
+    runways = [r for a in airports for r in DB.airport(a) if not r.closed and not math.isnan(r.heading_deg)]
+    return LiveConfig(spec=PAPER, values=values, runways=runways, datum=datum or qnh_datum(QNH), **kw)
+
+
+def destination_airports(trace: Trace, opts: CheckOptions) -> list[str]:
+    """The airports the offline checker judged the flight at, else the one its track ends near."""
+    judged, skipped = offline(trace, opts)
+    if judged:
+        return sorted({a.runway.airport for a in judged})
+    d = trace.data.dropna(subset=[S.LAT, S.LON])
+    return sorted({r.airport for r in DB.near(d[S.LAT].iloc[-1], d[S.LON].iloc[-1], 10_000.0)})
+
+
+# --- every real flight ------------------------------------------------------------------------
+ADSB = sorted(glob.glob(str(OPENSKY / "*.csv"))) + [str(FR24), str(REPO / "tests" / "fixtures" / "trace_full_3950cd.json")]
+
+
+def test_the_bundled_flights_are_the_shared_ones():
+    """flights/ holds byte-identical copies of five of the shared OpenSky flights (judged below)."""
+    for f in sorted((REPO / "flights").glob("*.csv")):
+        assert f.read_bytes() == (OPENSKY / f.name).read_bytes()
+
+
+@pytest.mark.parametrize("path", ADSB, ids=lambda p: p.rsplit("/", 1)[-1][:12])
+def test_every_real_adsb_flight(path):
+    (trace,) = read_tracks(path)
+    qnh = 1020.0 if "JL516" in path else QNH
+    opts = CheckOptions(spec=PAPER, vso_mps=VSO, qnh_hpa=qnh)
+    judged = assert_equal(trace, opts, adsb_config(destination_airports(trace, opts), datum=qnh_datum(qnh)))
+    if "WZZ1305" not in path:  # its track ends 4.5 km out: a window of one sample, on both sides
+        assert judged
+
+
+@pytest.mark.parametrize("path", [MAVLINK / "f3a_landing.tlog", MAVLINK / "f3a_landing.bin",
+                                  REPO / "tests" / "fixtures" / "logs" / "f3a_final.ulg"],
+                         ids=lambda p: p.name)
+def test_the_real_model_flight_on_its_strip(path):
+    (trace,) = read_tracks(str(path))
+    opts = CheckOptions(spec=F3A_SPEC, runway=STRIP, gate_height_m=F3A_SPEC.window["gate_height"])
+    cfg = LiveConfig(spec=F3A_SPEC, values=F3A_SPEC.values(), runway=STRIP, datum=MSL,
+                     gate_height_m=F3A_SPEC.window["gate_height"])
+    assert assert_equal(trace, opts, cfg)
+
+
+@pytest.mark.parametrize("path", sorted(glob.glob(str(SHARED / "flights" / "ulog" / "*.ulg"))),
+                         ids=lambda p: p.rsplit("/", 1)[-1])
+def test_the_real_px4_logs_hold_no_approach_on_either_side(path):
+    """A SITL hover and a VTOL on the ground: no runway is approached, offline or live."""
+    (trace,) = read_tracks(path)
+    d = trace.data
+    near = DB.near(float(d[S.LAT].iloc[0]), float(d[S.LON].iloc[0]), 30_000.0)
+    opts = CheckOptions(spec=PAPER, vso_mps=VSO)
+    with pytest.raises(InputError, match="approaches no runway"):
+        check_trace(trace, opts)
+    cfg = replace(adsb_config([], datum=MSL), runways=[r for r in near if not r.closed])
+    assert cfg.runways and not live(trace, cfg)
+
+
+# --- generated flights -----------------------------------------------------------------------
+def approach(runway: Runway, *, u=1.3 * VSO - 2.0, x0=9000.0, x_end=-800.0, dt=1.0, t0=1.7e9, dy=0.0, glide=3.0, aim=300.0,
+             rng=None, noise=0.0, alt_offset=0.0, go_around_at=None, gaps=(), spikes=(), stale=(),
+             vertical_rate=True, onground=True):
+    """A straight-in approach (geodetic samples) with the defects asked for."""
+    rows = []
+    n = int((x0 - x_end) / (u * dt)) + 1
+    climbing = False
+    h_ga = None
+    for i in range(n):
+        t = t0 + i * dt
+        x = x0 - u * i * dt
+        h = max((x + aim) * math.tan(math.radians(glide)), 0.0)
+        if go_around_at is not None and x < go_around_at:
+            climbing = True
+        if climbing:
+            h_ga = (h_ga if h_ga is not None else h) + 8.0 * dt
+            h = h_ga
+        y = dy + (rng.normal(0, noise) if rng is not None else 0.0)
+        lat, lon = destination(runway.lat, runway.lon, (runway.heading_deg + 180.0) % 360.0, x)
+        lat, lon = destination(lat, lon, (runway.heading_deg - 90.0) % 360.0, y)
+        alt = runway.elevation_m + h + (rng.normal(0, noise) if rng is not None else 0.0) - alt_offset
+        row = {S.TIME: t, S.LAT: lat, S.LON: lon, S.ALT: alt, S.GROUNDSPEED: u if h > 0 or climbing else u * 0.5,
+               S.TRACK: runway.heading_deg,
+               S.VERTICAL_RATE: (8.0 if climbing else -u * math.tan(math.radians(glide)) if h > 0 else 0.0)
+               if vertical_rate else math.nan,
+               S.ONGROUND: bool(onground and h == 0.0 and not climbing)}
+        if any(a <= x0 - u * i * dt < b for a, b in gaps):
+            continue
+        rows.append(row)
+        if i in stale:
+            rows.append(dict(row, **{S.TIME: t + dt / 2}))  # the position repeated while moving
+        if i in spikes:
+            rows.append(dict(row, **{S.TIME: t + dt / 3, S.LAT: lat + 0.05}))  # 5 km away in 0.3 s
+    return Trace(pd.DataFrame(rows), source="generated", format="generated", aircraft={"callsign": "GEN"},
+                 alt_datum="msl")
+
+
+def _small_strip() -> Runway:
+    return replace(STRIP, airport="GEN", ident="23", length_m=100.0, width_m=20.0)
+
+
+def _judge_generated(trace, runways, spec=PAPER, datum=MSL, **opts_kw):
+    values = spec.values()
+    values["V_so"] = opts_kw.pop("vso", VSO)
+    fixed = runways[0] if len(runways) == 1 else None
+    opts = CheckOptions(spec=spec, vso_mps=values["V_so"], runway=fixed, **opts_kw)
+    if len(runways) > 1:
+        opts = replace(opts, db=None)
+    cfg = LiveConfig(spec=spec, values=values, runway=fixed, runways=[] if fixed else runways, datum=datum,
+                     gate_height_m=opts.gate_height_m, from_x_m=opts.from_x, wind=opts.wind, max_gap_s=opts.max_gap_s)
+    return assert_equal(trace, opts, cfg)
+
+
+def test_a_small_strip_gets_its_own_narrow_cone_live_too():
+    """A 100-m strip: the cone's apex a runway length past the threshold (~10 m wide at 100 m out).
+    60 m to the side of its centreline is outside that cone -- the old live cone, from a fixed
+    3048-m base, took it for an approach (~160 m wide at the threshold)."""
+    strip = _small_strip()
+    slow = dict(u=12.0, x0=600.0, x_end=-60.0, dt=0.2, glide=8.0, aim=0.0)
+    on_line = approach(strip, **slow)
+    judged = _judge_generated(on_line, [strip], spec=F3A_SPEC, vso=8.0, gate_height_m=30.0)
+    assert judged and judged[0].verdicts[0].status == "satisfied"
+    beside = approach(strip, dy=60.0, **slow)
+    values = F3A_SPEC.values()
+    with pytest.raises(InputError, match="never aligned"):
+        check_trace(beside, CheckOptions(spec=F3A_SPEC, runway=strip, gate_height_m=30.0))
+    assert not live(beside, LiveConfig(spec=F3A_SPEC, values=values, runway=strip, gate_height_m=30.0))
+
+
+@pytest.mark.parametrize("case", ["clean", "noisy", "go-around", "gaps", "spikes and stale", "no climb rate",
+                                  "from-x and wind", "parallel runways"])
+def test_generated_approaches(case):
+    rng = np.random.default_rng(7)
+    lfpg = {r.name: r for r in DB.airport("LFPG")}
+    rw = lfpg["LFPG/26L"]
+    kw = {}
+    if case == "clean":
+        trace = approach(rw)
+    elif case == "noisy":
+        trace = approach(rw, rng=rng, noise=25.0)
+    elif case == "go-around":
+        trace = approach(rw, go_around_at=600.0, x_end=-4000.0)
+    elif case == "gaps":
+        trace = approach(rw, gaps=[(3000.0, 3500.0), (1200.0, 1300.0)])
+    elif case == "spikes and stale":
+        trace = approach(rw, spikes={20, 60, 100}, stale={30, 90})
+    elif case == "no climb rate":
+        trace = approach(rw, rng=rng, noise=3.0, vertical_rate=False)
+    elif case == "from-x and wind":
+        trace = approach(rw, rng=rng, noise=5.0)
+        kw = {"from_x": 800.0, "wind": (250.0, 6.0)}
+    else:  # 26L and 26R, 400 m apart: the closest fit wins on both sides
+        trace = approach(lfpg["LFPG/26R"], dy=-30.0, rng=rng, noise=10.0)
+        judged = _judge_generated(trace, [lfpg["LFPG/26L"], lfpg["LFPG/26R"]], **kw)
+        assert [a.runway.name for a in judged] == ["LFPG/26R"]
+        return
+    judged = _judge_generated(trace, [rw], **kw)
+    statuses = {v.id: v.status for v in judged[0].verdicts}
+    if case == "clean":
+        assert set(statuses.values()) == {"satisfied"}
+    if case == "go-around":
+        assert judged[0].outcome == "go-around"
+    if case == "gaps":
+        assert statuses["phi"] == "unknown" and "gap of 7 s in the data" in judged[0].verdicts[0].reason
+    if case == "spikes and stale":
+        assert {f.kind for f in judged and check_trace(trace, CheckOptions(spec=PAPER, runway=rw)).quality} >= {
+            "spike", "stale"}
+
+
+def test_unknown_heights_gate_and_end_by_distance_on_both_sides():
+    """Pressure altitude, no QNH, a track that stops before touchdown: no datum. Both gate and end
+    the window by distance, and leave Φ5 and Φ unknown with the same reason."""
+    rw = DB.get("LFPG/26L")
+    trace = replace(approach(rw, x_end=250.0, alt_offset=-120.0), alt_datum="pressure")
+    unresolved = Datum("unresolved", 0.0, math.inf, "the track has no on-ground samples on the runway and no "
+                       "touchdown, and no --qnh was given: height above the threshold is not known")
+    judged = _judge_generated(trace, [rw], datum=unresolved)
+    assert judged[0].datum.method == "unresolved"
+    assert judged[0].window.gate.startswith("x ≤ ")
+    phi5 = next(v for v in judged[0].verdicts if v.id == "phi5")
+    assert phi5.status == "unknown" and "height above the threshold unknown" in phi5.reason
