@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/bench_online.py
     .venv/bin/python bench/bench_online.py --lengths 1000,100000 --repeat 5
+    .venv/bin/python bench/bench_online.py --baseline fff0a7d --rounds 5   # this tree against a commit's
 
 * specmon: ``OnlineMonitor.update(sample)`` — per sample the margins of the five
   specifications, the robustness interval [lower, upper] of Φ and of each Φi, the verdicts
@@ -14,6 +15,10 @@
 * stlrom: ``get_online_rob`` after each ``add_sample``; it re-evaluates its whole buffer, so
   its cost per sample grows with the trace (shown at a few lengths), and its interval for the
   until collapses to a point before the end of the approach, where specmon's stays open.
+
+``--baseline COMMIT`` times specmon's rows with this tree and with COMMIT's ``specmon/`` (from
+``git archive``), each in a fresh process, alternating round by round in the same run, so that
+both see the same machine load; it prints the best of the rounds for each and their ratio.
 """
 
 from __future__ import annotations
@@ -27,8 +32,14 @@ from pathlib import Path
 
 import numpy as np
 
+import json
+import os
+import subprocess
+import tempfile
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+# SPECMON_BENCH_TREE: a folder holding another commit's specmon/ (--baseline runs it so)
+sys.path.insert(0, os.environ.get("SPECMON_BENCH_TREE") or str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_offline import FRAME, PAPER, VALUES, conj_text, stlrom_text, synthetic  # noqa: E402
@@ -132,14 +143,61 @@ def spread(ts):
     return (max(ts) / min(ts) - 1) * 100 if len(ts) > 1 else float("nan")
 
 
+def specmon_rows(lengths: list[int], repeat: int) -> dict[str, float]:
+    """specmon's µs per sample, complete and with unknowns, at each length (best of ``repeat``)."""
+    work, out = max(lengths), {}
+    for n in lengths:
+        rows = samples(n)
+        out[f"complete {n}"] = best(lambda: many(rows, lambda r: time_specmon(r), work), repeat)[0]
+        rows = samples(n, unknown=True)
+        out[f"unknown {n}"] = best(lambda: many(rows, lambda r: time_specmon(r, gaps_every=500), work), repeat)[0]
+    return out
+
+
+def against_baseline(commit: str, lengths: list[int], rounds: int) -> int:
+    """This tree against ``commit``'s specmon/, alternating fresh processes round by round."""
+    with tempfile.TemporaryDirectory() as tmp:
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", commit, "specmon"], capture_output=True, check=True)
+        subprocess.run(["tar", "-x", "-C", tmp], input=archive.stdout, check=True)
+        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True).stdout.strip()
+        results: dict[str, list[dict]] = {"baseline": [], "this tree": []}
+        for _ in range(rounds):
+            for name, tree in (("baseline", tmp), ("this tree", "")):
+                env = dict(os.environ, SPECMON_BENCH_TREE=tree)
+                run = subprocess.run([sys.executable, __file__, "--specmon-only", "--lengths",
+                                      ",".join(map(str, lengths))], env=env, capture_output=True, text=True, check=True)
+                results[name].append(json.loads(run.stdout.strip().splitlines()[-1]))
+    print(f"specmon OnlineMonitor.update, µs per sample: best of {rounds} rounds, each a fresh process, the two "
+          f"trees alternating (baseline {commit}, this tree {head} with its working changes)")
+    print(f"{'case':24} {'baseline':>10} {'this tree':>10} {'ratio':>7}")
+    worst = 0.0
+    for case in results["baseline"][0]:
+        b = min(r[case] for r in results["baseline"])
+        t = min(r[case] for r in results["this tree"])
+        worst = max(worst, t / b)
+        print(f"{case:24} {b:>10.2f} {t:>10.2f} {t / b:>7.2f}")
+    print(f"largest ratio this tree / baseline: {worst:.2f} ({'no slowdown' if worst <= 1.05 else 'SLOWER'} "
+          f"within 5 %)")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--lengths", default="1000,100000")
     ap.add_argument("--rtamt-length", type=int, default=10000)
     ap.add_argument("--stlrom-lengths", default="250,1000,2000")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--baseline", metavar="COMMIT", help="time specmon against COMMIT's specmon/, alternating")
+    ap.add_argument("--rounds", type=int, default=5, help="rounds of --baseline (default 5)")
+    ap.add_argument("--specmon-only", action="store_true", help=argparse.SUPPRESS)  # one round of --baseline
     args = ap.parse_args(argv)
     lengths = [int(float(s)) for s in args.lengths.split(",")]
+    if args.specmon_only:
+        print(json.dumps(specmon_rows(lengths, 1)))
+        return 0
+    if args.baseline:
+        return against_baseline(args.baseline, lengths, args.rounds)
     work = max(lengths)
 
     print(f"Online monitoring, µs per sample (best of {args.repeat}; spread = slowest/fastest - 1; a short "

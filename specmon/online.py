@@ -28,7 +28,10 @@ because numpy's per-call overhead on single floats (~1 µs an operation) is far 
 few µs a sample that the live monitors can afford; ``bench/bench_online.py`` measures it.
 Min/max are written NaN-propagating by hand to match ``np.minimum`` exactly, and functions
 (tand, sqrt, ...) call the same numpy functions as the offline evaluator, so the two give
-bit-identical margins.
+bit-identical margins.  Each operator has its emitter (:class:`_KernelSource`) and the state
+its spelled-out names (:data:`ITEM_STATE`, :data:`GLOBAL_STATE`), so the generated code reads
+as the semantics above; :mod:`specmon.online_reference` is the same kernel as plain Python,
+and the tests require the two to agree after every sample (``kernel="reference"``).
 """
 
 from __future__ import annotations
@@ -159,36 +162,40 @@ class _Item:
     decidable: bool = True
 
 
-# per judged item: the until's tracks (Φ) or the invariant's minimum (Φi), then the judging
-_STATE = ("E", "P", "B", "Pl", "Bl", "Pu", "Bu", "Pk", "Bk", "K", "U", "X",
-          "R", "RT", "RX", "RW", "F", "I", "N", "D")
-_INIT = {"E": "True", "P": "INF", "B": "NINF", "Pl": "INF", "Bl": "NINF", "Pu": "INF", "Bu": "NINF",
-         "Pk": "INF", "Bk": "NINF", "K": "0", "U": "INF", "X": "False", "R": "False", "RT": "NAN",
-         "RX": "NAN", "RW": "NAN", "F": "None", "I": "[]", "N": "0", "D": "0"}
-_GLOBAL = {"NS": "0", "SLOW": "0", "JUDGING": "True", "END": "0", "PT": "NAN", "PX": "NAN", "LASTGAP": "-1",
-           "UNDEC": "0"}
+# --- the kernel's state, spelled out ---------------------------------------------------------------
+# Per judged item i (Φ, then each Φi not blocked), as variables ``<name>_<i>`` of the compiled
+# kernel and keys of its state; the until's tracks serve Φ, the running minimum the invariants.
+ITEM_STATE = {
+    "exact": "True",  # Φ: one track while every sample so far is known (never with a datum spread)
+    "prefix": "INF",  # Φ: min of φ over the samples so far (the until's P)
+    "best": "NINF",  # Φ: max over k of min(ψ_k, min_{j<k} φ_j) so far (the until's B)
+    "prefix_low": "INF", "best_low": "NINF",  # Φ, unknown samples at −∞: the lower bound's track
+    "prefix_high": "INF", "best_high": "NINF",  # Φ, unknown samples at +∞: the upper bound's track
+    "prefix_known": "INF", "best_known": "NINF",  # Φ over the known samples only: the value
+    "known": "0",  # Φ: how many samples were known
+    "worst": "INF",  # Φi: min of its margin over the judged samples ("always")
+    "unsure": "False",  # Φi: an unknown sample or a gap among the judged ones (lower bound −∞)
+    "in_run": "False",  # a run of negative margins is open
+    "run_t": "NAN", "run_x": "NAN", "run_worst": "NAN",  # its start (t, x) and its worst margin
+    "first": "None",  # the first violation (t, x, h, margin)
+    "runs": "[]",  # the closed runs (violation intervals)
+    "lacking": "0",  # judged samples without a value
+    "decided": "0",  # 0 undecided, +1 satisfied, -1 violated (announced once)
+}
+GLOBAL_STATE = {
+    "samples": "0",  # samples taken
+    "slow_samples": "0",  # of them, taken the slow way (a missing key or a non-number)
+    "judging": "True",  # before ψ ≥ 0 is first met: the samples are judged
+    "end": "0",  # the sample where ψ ≥ 0 was first met
+    "prev_t": "NAN", "prev_x": "NAN",  # the last sample's t and x (where a run ends)
+    "last_gap": "-1",  # the sample count at the last gap (one gap per interval)
+    "undecided": "0",  # decidable items not decided yet
+}
 
 
-def _unknown_update(i: int, ml: str, mu: str, p: str, pk: str) -> list[str]:
-    """The lower and upper tracks of Φ's until for a sample with an unknown φ or ψ."""
-    return [
-        f"_ml = {ml} if {ml} == {ml} else NINF", f"_pl = {p} if {pk} else NINF",
-        f"_c = _pl if _pl < Pl{i} else Pl{i}", f"if _c > Bl{i}: Bl{i} = _c", f"if _ml < Pl{i}: Pl{i} = _ml",
-        f"_mu = {mu} if {mu} == {mu} else INF", f"_pu = {p} if {pk} else INF",
-        f"_c = _pu if _pu < Pu{i} else Pu{i}", f"if _c > Bu{i}: Bu{i} = _c", f"if _mu < Pu{i}: Pu{i} = _mu",
-    ]
-
-
-def _known_update(i: int, ml: str, mu: str, mk: str, p: str) -> list[str]:
-    out = []
-    for tr, m in (("l", ml), ("u", mu), ("k", mk)):
-        P, B = f"P{tr}{i}", f"B{tr}{i}"
-        out += [f"_c = {p} if {p} < {P} else {P}", f"if _c > {B}: {B} = _c", f"if {m} < {P}: {P} = {m}"]
-    return out + [f"K{i} += 1"]
-
-
-def _leave_exact(i: int) -> list[str]:
-    return [f"E{i} = False", f"Pl{i} = Pu{i} = Pk{i} = P{i}", f"Bl{i} = Bu{i} = Bk{i} = B{i}", f"K{i} = NS"]
+def _v(name: str, i: int) -> str:
+    """The kernel variable of item ``i``'s state ``name``."""
+    return f"{name}_{i}"
 
 
 def _indent(lines: list[str], n: int = 1) -> list[str]:
@@ -198,6 +205,253 @@ def _indent(lines: list[str], n: int = 1) -> list[str]:
 def _expr(e: BoundExpression) -> str:
     text = _py(e)
     return f"({text})"
+
+
+class _KernelSource:
+    """The Python source of one monitor's kernel, ``_factory(...) -> (update, gap, get_state)``.
+
+    Each operator of the monitor has its emitter, and each emits straight-line code on the
+    state above: the bounds' margins, Φ's conjunction, ψ, the until's tracks, the judging of
+    the window's samples (invariants, runs, first violation), the running intervals and
+    their decisions, and the phantom sample of a gap.  :mod:`specmon.online_reference`
+    is the same operators written as plain Python, which the tests hold the kernel to.
+    """
+
+    def __init__(self, mon: "OnlineMonitor"):
+        self.mon = mon
+        self.items = mon.items
+        self.until = [it.spec is None for it in self.items]
+        self.invariants = [i for i, u in enumerate(self.until) if not u]
+        self.names: set[str] = {S.TIME, S.X, S.H}
+        self.margin_of: list[str] = []  # the variable of each item's margin
+        self.phi_spread = False
+        self.sample_lines = self.margins() + self.conjunction() + self.psi()
+        self.names_sorted = tuple(sorted(self.names))
+
+    # --- a sample's margins ----------------------------------------------------------------
+    def margins(self) -> list[str]:
+        """Each specification's margin ``margin_j``: per bound min(s − lo, hi − s), then the
+        minimum over its bounds, NaN propagating (as :func:`specmon.monitor.spec_margins`)."""
+        values, lines = self.mon.values, []
+        for j, sp in enumerate(self.mon.active):
+            for k, b in enumerate(sp.bounds):
+                lo = b.lower.bind(values) if b.lower is not None else None
+                hi = b.upper.bind(values) if b.upper is not None else None
+                self.names.add(b.signal)
+                self.names.update(*(e.signals for e in (lo, hi) if e is not None))
+                s, mb = _var(b.signal), (f"margin_{j}" if k == 0 else "bound_margin")
+                if lo is not None and hi is not None:
+                    lines += [f"{mb} = {s} - {_expr(lo)}", f"other = {_expr(hi)} - {s}", _nan_min(mb, "other")]
+                elif lo is not None:
+                    lines += [f"{mb} = {s} - {_expr(lo)}"]
+                else:
+                    lines += [f"{mb} = {_expr(hi)} - {s}"]
+                if k:
+                    lines.append(_nan_min(f"margin_{j}", "bound_margin"))
+        return lines
+
+    def conjunction(self) -> list[str]:
+        """Φ's margin ``phi_margin``, the minimum of its conjuncts' (a blocked one is unknown at
+        every sample); with a datum spread also at its two ends, ``phi_low`` and ``phi_high``."""
+        f, lines = self.mon.spec.formula, []
+        if f is not None:
+            parts = []
+            for cid in f.conjuncts:
+                j = next((q for q, sp in enumerate(self.mon.active) if sp.id == cid), None)
+                parts.append(f"margin_{j}" if j is not None else "NAN")
+            lines.append(f"phi_margin = {parts[0] if parts else 'INF'}")
+            lines += [_nan_min("phi_margin", v) for v in parts[1:]]
+            self.margin_of.append("phi_margin")
+            spreads = [self.mon.spread.get(cid, 0.0) for cid in f.conjuncts]
+            self.phi_spread = any(spreads)
+            if self.phi_spread:
+                for name, sign in (("phi_low", "-"), ("phi_high", "+")):
+                    terms = [f"{v} {sign} {sp!r}" if sp and v != "NAN" else v for v, sp in zip(parts, spreads)]
+                    lines.append(f"{name} = {terms[0]}")
+                    for tm in terms[1:]:
+                        lines += [f"other = {tm}", _nan_min(name, "other")]
+        self.margin_of += [f"margin_{j}" for j in range(len(self.mon.active))]
+        return lines
+
+    def psi(self) -> list[str]:
+        """ψ, the until's right-hand side (ψ ≥ 0: the window ends): from the sample's ψ key,
+        else h_f − h of the formula; −∞ without an until (the window is the whole trace)."""
+        f, key = self.mon.spec.formula, self.mon.psi_key
+        if f is None:
+            return ["psi = NINF"]
+        if key is not None:
+            self.names.add(key)
+            return [f"psi = {_var(key)} + 0.0"]
+        up = f.upper.bind(self.mon.values)
+        self.names.add(f.signal)
+        self.names.update(up.signals)
+        return [f"psi = {_expr(up)} - {_var(f.signal)}"]
+
+    def read(self) -> list[str]:
+        """The signals, by one C call (a KeyError or TypeError: the slow way, unknowns NaN);
+        a non-number where only judging reads it must fail here, before any state changes."""
+        reads = [", ".join(_var(nm) for nm in self.names_sorted) + " = _read(sample)"]
+        used = set(re.findall(r"\bs_\w+", " ".join(self.sample_lines)))
+        checks = [f"{_var(nm)} + 0.0" for nm in (S.TIME, S.X, S.H) if _var(nm) not in used]
+        return (["try:"] + _indent(reads + self.sample_lines + checks)
+                + ["except (KeyError, TypeError):"]
+                + _indent(["sample = _clean(sample)", "slow_samples += 1"] + reads + self.sample_lines))
+
+    # --- Φ's until ---------------------------------------------------------------------------
+    @staticmethod
+    def _step(prefix: str, best: str, margin: str, psi: str) -> list[str]:
+        """One until step: best = max(best, min(ψ, prefix)); prefix = min(prefix, φ)."""
+        return [f"candidate = {psi} if {psi} < {prefix} else {prefix}", f"if candidate > {best}: {best} = candidate",
+                f"if {margin} < {prefix}: {prefix} = {margin}"]
+
+    def _unknown_step(self, i: int, low: str, high: str, psi: str, psi_known: str) -> list[str]:
+        """The lower and upper tracks for a sample whose φ or ψ is unknown (at −∞ and +∞)."""
+        return ([f"low_margin = {low} if {low} == {low} else NINF", f"low_psi = {psi} if {psi_known} else NINF"]
+                + self._step(_v("prefix_low", i), _v("best_low", i), "low_margin", "low_psi")
+                + [f"high_margin = {high} if {high} == {high} else INF", f"high_psi = {psi} if {psi_known} else INF"]
+                + self._step(_v("prefix_high", i), _v("best_high", i), "high_margin", "high_psi"))
+
+    def _leave_exact(self, i: int) -> list[str]:
+        """The first unknown: the one track becomes three (lower, upper, known-only)."""
+        p, b = _v("prefix", i), _v("best", i)
+        return [f"{_v('exact', i)} = False",
+                f"{_v('prefix_low', i)} = {_v('prefix_high', i)} = {_v('prefix_known', i)} = {p}",
+                f"{_v('best_low', i)} = {_v('best_high', i)} = {_v('best_known', i)} = {b}",
+                f"{_v('known', i)} = samples"]
+
+    def until_step(self, i: int) -> list[str]:
+        m = self.margin_of[i]
+        low, high = ("phi_low", "phi_high") if self.phi_spread else (m, m)
+        known = (self._step(_v("prefix_low", i), _v("best_low", i), low, "psi")
+                 + self._step(_v("prefix_high", i), _v("best_high", i), high, "psi")
+                 + self._step(_v("prefix_known", i), _v("best_known", i), m, "psi") + [f"{_v('known', i)} += 1"])
+        return ([f"if {_v('exact', i)}:"]
+                + _indent([f"if {m} == {m} and psi_known:"])
+                + _indent(self._step(_v("prefix", i), _v("best", i), m, "psi"), 2)
+                + _indent(["else:"])
+                + _indent(self._leave_exact(i) + self._unknown_step(i, low, high, "psi", "psi_known"), 2)
+                + ["else:"]
+                + _indent([f"if {m} == {m} and psi_known:"]) + _indent(known, 2)
+                + _indent(["else:"]) + _indent(self._unknown_step(i, low, high, "psi", "psi_known"), 2))
+
+    # --- judging the window's samples ------------------------------------------------------------
+    def _close_run(self, i: int) -> str:
+        return (f"if {_v('in_run', i)}: {_v('in_run', i)} = False; {_v('runs', i)}.append(({_v('run_t', i)}, prev_t, "
+                f"{_v('run_x', i)}, prev_x, {_v('run_worst', i)}))")
+
+    def judging(self) -> list[str]:
+        """The samples before ψ ≥ 0 is first met: each item's runs of negative margins, first
+        violation and unknown samples, each invariant's running minimum; the sample that meets
+        ψ ≥ 0 ends the window and closes the open runs."""
+        ended = ["judging = False", "end = samples"] + [self._close_run(i) for i in range(len(self.items))]
+        if self.invariants:  # nothing judged: the invariants are unknown
+            ended += ["if samples == 0:"] + _indent([f"{_v('unsure', i)} = True" for i in self.invariants])
+        judged = []
+        for i in range(len(self.items)):
+            m, inv = self.margin_of[i], not self.until[i]
+            keep = [f"if {m} < {_v('worst', i)}: {_v('worst', i)} = {m}"] if inv else []
+            judged += [f"if {m} >= 0:"] + _indent([self._close_run(i)] + keep)
+            judged += [f"elif {m} < 0:",
+                       f"    if not {_v('in_run', i)}:",
+                       f"        {_v('in_run', i)} = True; {_v('run_t', i)} = s_time; {_v('run_x', i)} = s_x; "
+                       f"{_v('run_worst', i)} = {m}",
+                       f"        if {_v('first', i)} is None: {_v('first', i)} = (s_time, s_x, s_h, {m})",
+                       f"    elif {m} < {_v('run_worst', i)}: {_v('run_worst', i)} = {m}"] + _indent(keep)
+            judged += ["else:", f"    {_v('lacking', i)} += 1", "    " + self._close_run(i)]
+            judged += [f"    {_v('unsure', i)} = True"] if inv else []
+        return (["if judging:", "    if psi >= 0:"] + _indent(ended, 2) + ["    else:"] + _indent(judged, 2)
+                + ["samples += 1", "prev_t = s_time", "prev_x = s_x",
+                   "_append((" + ", ".join(_var(nm) for nm in self.names_sorted) + ",))"])
+
+    # --- the running intervals and their decisions ------------------------------------------------
+    def _upper(self, i: int) -> str:
+        sp = self.mon.spread[self.items[i].id]
+        return f"{_v('worst', i)} + {sp!r}" if sp else _v("worst", i)
+
+    def _lower(self, i: int) -> str:
+        sp = self.mon.spread[self.items[i].id]
+        low = f"{_v('worst', i)} - {sp!r}" if sp else _v("worst", i)
+        return f"(NINF if {_v('unsure', i)} else {low})"
+
+    def _announce(self, i: int, sign: int, bound: str) -> str:
+        return (f"{_v('decided', i)} = {sign}; undecided -= 1; "
+                f"changes += (_change({i}, {sign}, {bound}, {self.margin_of[i]}, s_time, s_x, s_h),)")
+
+    def _decide_until(self, i: int) -> list[str]:
+        return [f"if not {_v('decided', i)}:",
+                f"    if lower_{i} > 0: {self._announce(i, 1, f'lower_{i}')}",
+                f"    elif upper_{i} < 0: {self._announce(i, -1, f'upper_{i}')}"]
+
+    def _bounds(self, judging: bool) -> str:
+        out = []
+        for i in range(len(self.items)):
+            if self.until[i]:
+                out += [f"lower_{i}", f"upper_{i}"]
+            else:  # while the window runs a later sample may still break an invariant
+                out += ["NINF" if judging else self._lower(i), self._upper(i)]
+        return "(" + ", ".join(out) + ",)"
+
+    def decisions(self) -> list[str]:
+        """The running interval of each item (the future unknown) and the decisions, each final
+        once made and announced once; the status returned."""
+        out = ["changes = ()"]
+        for i in range(len(self.items)):
+            if self.until[i]:
+                out += [f"if {_v('exact', i)}:",
+                        f"    lower_{i} = {_v('best', i)}; upper_{i} = {_v('best', i)} if {_v('best', i)} > "
+                        f"{_v('prefix', i)} else {_v('prefix', i)}",
+                        "else:",
+                        f"    lower_{i} = {_v('best_low', i)}; upper_{i} = {_v('best_high', i)} if "
+                        f"{_v('best_high', i)} > {_v('prefix_high', i)} else {_v('prefix_high', i)}"]
+        running, ended = [], []
+        for i in (i for i, it in enumerate(self.items) if it.decidable):
+            if self.until[i]:
+                running += self._decide_until(i)
+                ended += self._decide_until(i)
+            else:
+                up, low = self._upper(i), self._lower(i)
+                running += [f"if not {_v('decided', i)} and {up} < 0: {self._announce(i, -1, up)}"]
+                ended += [f"if not {_v('decided', i)}:", f"    if {low} > 0: {self._announce(i, 1, low)}",
+                          f"    elif {up} < 0: {self._announce(i, -1, up)}"]
+        out += ["if judging:"]
+        out += _indent((["if undecided:"] + _indent(running)) if running else ["pass"])
+        out += _indent([f"return _new(_Status, (IDS, {self._bounds(True)}, changes, UND))"])
+        out += (["if undecided:"] + _indent(ended)) if ended else []
+        return out + [f"return _new(_Status, (IDS, {self._bounds(False)}, changes, UND))"]
+
+    # --- a gap ------------------------------------------------------------------------------------
+    def gap(self) -> list[str]:
+        """A phantom unknown sample after the last one (offline: ``unknown_after``), once per
+        interval between samples and not before the first."""
+        out = ["if samples == 0 or last_gap == samples:", "    return False", "last_gap = samples"]
+        out += ["if judging:"] + _indent([f"{_v('unsure', i)} = True" for i in self.invariants] or ["pass"])
+        for i in range(len(self.items)):
+            if self.until[i]:
+                out += ([f"if {_v('exact', i)}:"] + _indent(self._leave_exact(i))
+                        + self._unknown_step(i, "NAN", "NAN", "NAN", "False"))
+        return out + ["return True"]
+
+    # --- the whole --------------------------------------------------------------------------------
+    def source(self) -> str:
+        state = [_v(v, i) for i in range(len(self.items)) for v in ITEM_STATE] + list(GLOBAL_STATE)
+        src = ["def _factory(IDS, UND, _clean, _change, _Status, _new, _read):"]
+        for i in range(len(self.items)):
+            init = dict(ITEM_STATE, exact="False") if self.until[i] and self.phi_spread else ITEM_STATE
+            src += _indent([f"{_v(v, i)} = {init[v]}" for v in ITEM_STATE])
+        src += _indent([f"{k} = {v}" for k, v in GLOBAL_STATE.items()] + ["HIST = []", "_append = HIST.append"])
+        src += _indent([f"undecided = {sum(1 for it in self.items if it.decidable)}"])
+        body = self.read() + ["psi_known = psi == psi"]
+        for i in range(len(self.items)):
+            if self.until[i]:
+                body += self.until_step(i)
+        body += self.judging() + self.decisions()
+        src += _indent(["def update(sample):", f"    nonlocal {', '.join(state)}"] + _indent(body))
+        src += _indent(["def gap(force=False):", f"    nonlocal {', '.join(state)}", "    if force: last_gap = -1"]
+                       + _indent(self.gap()))
+        src += _indent(["def get_state():",
+                        "    return {" + ", ".join(f"{s!r}: {s}" for s in state) + ", 'HIST': HIST}"])
+        src += _indent(["return update, gap, get_state"])
+        return "\n".join(src) + "\n"
 
 
 class OnlineMonitor:
@@ -211,9 +465,11 @@ class OnlineMonitor:
     """
 
     def __init__(self, spec: Spec, values: Mapping[str, float], unavailable: Mapping[str, str] | None = None,
-                 h_uncertainty: float = 0.0, psi_key: str | None = None):
+                 h_uncertainty: float = 0.0, psi_key: str | None = None, kernel: str = "compiled"):
         """``h_uncertainty``: ± metres of h (the altitude datum), as ``Window.h_uncertainty``;
-        ``psi_key``: the sample key that carries ψ (where the window ends), as ``Window.psi``."""
+        ``psi_key``: the sample key that carries ψ (where the window ends), as ``Window.psi``;
+        ``kernel``: "compiled" (the generated code), or "reference" (the same operators as
+        plain Python, :mod:`specmon.online_reference`, which the tests hold the compiled to)."""
         self.spec = spec
         self.psi_key = psi_key
         self.h_uncertainty = float(h_uncertainty)
@@ -225,10 +481,17 @@ class OnlineMonitor:
         self._gap_reasons: list[str] = []
         self._finished = False
         self._build()
+        if kernel == "reference":
+            from .online_reference import ReferenceKernel
+
+            ref = ReferenceKernel(self)
+            self.update, self._gap, self._state = ref.update, ref.gap, ref.get_state
+        elif kernel != "compiled":
+            raise ValueError(f"kernel must be 'compiled' or 'reference', not {kernel!r}")
 
     # --- construction ----------------------------------------------------------------------
     def _build(self) -> None:
-        spec, values, unavailable, psi_key = self.spec, self.values, self.unavailable, self.psi_key
+        spec, values, unavailable = self.spec, self.values, self.unavailable
         self.needs = {sp.id: sorted({b.signal for b in sp.bounds} | (sp.parameters() - set(values)))
                       for sp in spec.specs}
         self.blocked = {sp.id: [unavailable[k] for k in self.needs[sp.id] if k in unavailable]
@@ -247,188 +510,16 @@ class OnlineMonitor:
         self.spread = {sp.id: (self.h_uncertainty if S.H in sp.signals(set(values)) else 0.0) for sp in active}
         self._undecidable = frozenset(it.id for it in items if not it.decidable)
 
-        names: set[str] = {S.TIME, S.X, S.H}
-        lines: list[str] = []
-        for j, sp in enumerate(active):
-            for k, b in enumerate(sp.bounds):
-                lo = b.lower.bind(values) if b.lower is not None else None
-                hi = b.upper.bind(values) if b.upper is not None else None
-                names.add(b.signal)
-                names.update(*(e.signals for e in (lo, hi) if e is not None))
-                s, mb = _var(b.signal), (f"m{j}" if k == 0 else "_mb")
-                # the bound's margin as spec_margins has it: min(s - lo, hi - s), NaN propagating
-                if lo is not None and hi is not None:
-                    lines += [f"{mb} = {s} - {_expr(lo)}", f"_a = {_expr(hi)} - {s}", _nan_min(mb, "_a")]
-                elif lo is not None:
-                    lines += [f"{mb} = {s} - {_expr(lo)}"]
-                else:
-                    lines += [f"{mb} = {_expr(hi)} - {s}"]
-                if k:
-                    lines.append(_nan_min(f"m{j}", "_mb"))
-        item_m: list[str] = []
-        self._phi_spread = False
-        if f is not None:
-            # Φ's margin: the conjunction (blocked conjuncts are unknown at every sample)
-            parts = []
-            for cid in f.conjuncts:
-                j = next((q for q, sp in enumerate(active) if sp.id == cid), None)
-                parts.append(f"m{j}" if j is not None else "NAN")
-            lines.append(f"mc = {parts[0] if parts else 'INF'}")
-            lines += [_nan_min("mc", v) for v in parts[1:]]
-            item_m.append("mc")
-            spreads = [self.spread.get(cid, 0.0) for cid in f.conjuncts]
-            self._phi_spread = any(spreads)
-            if any(spreads):  # the conjunction at the two ends of what the datum allows
-                for name, sign in (("mcl", "-"), ("mch", "+")):
-                    terms = [f"{v} {sign} {sp!r}" if sp and v != "NAN" else v for v, sp in zip(parts, spreads)]
-                    lines.append(f"{name} = {terms[0]}")
-                    for tm in terms[1:]:
-                        lines += [f"_a = {tm}", _nan_min(name, "_a")]
-            if psi_key is not None:
-                names.add(psi_key)
-                lines.append(f"p = {_var(psi_key)} + 0.0")
-            else:
-                up = f.upper.bind(values)
-                names.add(f.signal)
-                names.update(up.signals)
-                lines.append(f"p = {_expr(up)} - {_var(f.signal)}")
-        else:
-            lines.append("p = NINF")  # no until: the window is the whole trace
-        item_m += [f"m{j}" for j in range(len(active))]
-        self._names = tuple(sorted(names))
-        self._source = self._generate(lines, item_m)
+        kernel = _KernelSource(self)
+        self._phi_spread = kernel.phi_spread
+        self._names = kernel.names_sorted
+        self._source = kernel.source()
         namespace = {"INF": INF, "NINF": -INF, "NAN": NAN, "_pow": _pow, "_div": _div,
                      **{f"_fn_{k}": v for k, v in _FUNCTIONS.items()}}
         exec(_compiled(self._source), namespace)
         self.update, self._gap, self._state = namespace["_factory"](
             self.ids, self._undecidable, self._clean, self._change, OnlineStatus, tuple.__new__,
             operator.itemgetter(*self._names))
-
-    def _generate(self, lines: list[str], item_m: list[str]) -> str:
-        n_items = len(self.items)
-        until = [it.spec is None for it in self.items]  # Φ: the until; each Φi: "always" until the end
-        inv = [i for i in range(n_items) if not until[i]]
-        state = [f"{v}{i}" for i in range(n_items) for v in _STATE] + list(_GLOBAL)
-        src = ["def _factory(IDS, UND, _clean, _change, _Status, _new, _read):"]
-        for i in range(n_items):
-            src += _indent([f"{v}{i} = {_INIT[v]}" for v in _STATE])
-            if until[i] and self._phi_spread:
-                src += _indent([f"E{i} = False"])
-        src += _indent([f"{k} = {v}" for k, v in _GLOBAL.items()] + ["HIST = []", "_append = HIST.append"])
-        src += _indent([f"UNDEC = {sum(1 for it in self.items if it.decidable)}"])
-        body = []
-        # one C call reads every signal (a KeyError if one is missing: then the slow way)
-        reads = [", ".join(_var(nm) for nm in self._names) + " = _read(sample)"]  # time, x, h at least
-        used = set(re.findall(r"\bs_\w+", " ".join(lines)))
-        # a non-number where only judging reads it must fail here, before any state changes
-        checks = [f"{_var(nm)} + 0.0" for nm in (S.TIME, S.X, S.H) if _var(nm) not in used]
-        body += ["try:"] + _indent(reads + lines + checks)
-        body += ["except (KeyError, TypeError):"]
-        body += _indent(["sample = _clean(sample)", "SLOW += 1"] + reads + lines)
-        body.append("pk = p == p")
-        for i in range(n_items):
-            if not until[i]:
-                continue
-            m = item_m[i]
-            ml, mu = ("mcl", "mch") if self._phi_spread else (m, m)
-            body += [f"if E{i}:"]  # one track while everything is known (never with a spread)
-            body += _indent([f"if {m} == {m} and pk:"])
-            body += _indent([f"_c = p if p < P{i} else P{i}", f"if _c > B{i}: B{i} = _c",
-                             f"if {m} < P{i}: P{i} = {m}"], 2)
-            body += _indent(["else:"])
-            body += _indent(_leave_exact(i) + _unknown_update(i, ml, mu, "p", "pk"), 2)
-            body += ["else:"]
-            body += _indent([f"if {m} == {m} and pk:"])
-            body += _indent(_known_update(i, ml, mu, m, "p"), 2)
-            body += _indent(["else:"])
-            body += _indent(_unknown_update(i, ml, mu, "p", "pk"), 2)
-        # judging: the samples before ψ ≥ 0 is first met (the invariants, first violation,
-        # intervals); the sample that meets it closes the runs of violations
-        body += ["if JUDGING:", "    if p >= 0:", "        JUDGING = False", "        END = NS"]
-        body += _indent([f"if R{i}: R{i} = False; I{i}.append((RT{i}, PT, RX{i}, PX, RW{i}))"
-                         for i in range(n_items)], 2)
-        if inv:  # nothing judged: the invariants are unknown (monitor.invariant_interval)
-            body += _indent(["if NS == 0:"] + _indent([f"X{i} = True" for i in inv]), 2)
-        body += ["    else:"]
-        jb = []
-        for i in range(n_items):
-            m = item_m[i]
-            close = f"if R{i}: R{i} = False; I{i}.append((RT{i}, PT, RX{i}, PX, RW{i}))"
-            keep = [f"if {m} < U{i}: U{i} = {m}"] if not until[i] else []
-            jb += [f"if {m} >= 0:"] + _indent([close] + keep)
-            jb += [f"elif {m} < 0:",
-                   f"    if not R{i}:",
-                   f"        R{i} = True; RT{i} = s_time; RX{i} = s_x; RW{i} = {m}",
-                   f"        if F{i} is None: F{i} = (s_time, s_x, s_h, {m})",
-                   f"    elif {m} < RW{i}: RW{i} = {m}"] + _indent(keep)
-            jb += ["else:", f"    N{i} += 1", "    " + close] + ([f"    X{i} = True"] if not until[i] else [])
-        body += _indent(jb, 2)
-        body += ["NS += 1", "PT = s_time", "PX = s_x",
-                 "_append((" + ", ".join(_var(nm) for nm in self._names) + ",))"]
-        # the running interval (the future unknown) and the decisions, final once made; while
-        # the window runs (JUDGING) an invariant's lower bound is −∞, so it can only be violated
-        ch = ["_ch = ()"]
-        for i in range(n_items):
-            if until[i]:
-                ch += [f"if E{i}:", f"    _l{i} = B{i}; _u{i} = B{i} if B{i} > P{i} else P{i}",
-                       "else:", f"    _l{i} = Bl{i}; _u{i} = Bu{i} if Bu{i} > Pu{i} else Pu{i}"]
-
-        def upper(i: int) -> str:
-            sp = self.spread[self.items[i].id]
-            return f"U{i} + {sp!r}" if sp else f"U{i}"
-
-        def lower(i: int) -> str:
-            sp = self.spread[self.items[i].id]
-            return f"(NINF if X{i} else U{i} - {sp!r})" if sp else f"(NINF if X{i} else U{i})"
-
-        def change(i: int, sign: int, bound: str) -> str:
-            return (f"D{i} = {sign}; UNDEC -= 1; "
-                    f"_ch += (_change({i}, {sign}, {bound}, {item_m[i]}, s_time, s_x, s_h),)")
-
-        def decide_until(i: int) -> list[str]:
-            return [f"if not D{i}:", f"    if _l{i} > 0: {change(i, 1, f'_l{i}')}",
-                    f"    elif _u{i} < 0: {change(i, -1, f'_u{i}')}"]
-
-        decidable = [i for i in range(n_items) if self.items[i].decidable]
-        running, ended = [], []
-        for i in decidable:
-            if until[i]:
-                running += decide_until(i)
-                ended += decide_until(i)
-            else:
-                running += [f"if not D{i} and {upper(i)} < 0: {change(i, -1, upper(i))}"]
-                ended += [f"if not D{i}:", f"    if {lower(i)} > 0: {change(i, 1, lower(i))}",
-                          f"    elif {upper(i)} < 0: {change(i, -1, upper(i))}"]
-
-        def bounds(judging: bool) -> str:
-            out = []
-            for i in range(n_items):
-                if until[i]:
-                    out += [f"_l{i}", f"_u{i}"]
-                else:
-                    out += ["NINF" if judging else lower(i), upper(i)]
-            return "(" + ", ".join(out) + ",)"
-
-        ch += ["if JUDGING:"]
-        ch += _indent((["if UNDEC:"] + _indent(running)) if running else ["pass"])
-        ch += _indent([f"return _new(_Status, (IDS, {bounds(True)}, _ch, UND))"])
-        ch += (["if UNDEC:"] + _indent(ended)) if ended else []
-        ch += [f"return _new(_Status, (IDS, {bounds(False)}, _ch, UND))"]
-        body += ch
-        src += _indent(["def update(sample):", f"    nonlocal {', '.join(state)}"] + _indent(body))
-        # gap(): a phantom unknown sample after the last one (offline: unknown_after)
-        gb = ["if NS == 0 or LASTGAP == NS:", "    return False", "LASTGAP = NS"]
-        gb += ["if JUDGING:"] + _indent([f"X{i} = True" for i in inv] or ["pass"])
-        for i in range(n_items):
-            if until[i]:
-                gb += [f"if E{i}:"] + _indent(_leave_exact(i)) + _unknown_update(i, "NAN", "NAN", "NAN", "False")
-        gb.append("return True")
-        src += _indent(["def gap(force=False):", f"    nonlocal {', '.join(state)}", "    if force: LASTGAP = -1"]
-                       + _indent(gb))
-        src += _indent(["def get_state():",
-                        "    return {" + ", ".join(f"{s!r}: {s}" for s in state) + ", 'HIST': HIST}"])
-        src += _indent(["return update, gap, get_state"])
-        return "\n".join(src) + "\n"
 
     # --- feeding ---------------------------------------------------------------------------
     def update(self, sample: Mapping[str, float]) -> OnlineStatus:  # replaced per instance in _build
@@ -472,7 +563,7 @@ class OnlineMonitor:
 
     @property
     def samples(self) -> int:
-        return self._state()["NS"]
+        return self._state()["samples"]
 
     # --- the end ---------------------------------------------------------------------------
     def finish(self, open_end: bool) -> list[Verdict]:
@@ -484,12 +575,12 @@ class OnlineMonitor:
         if open_end:
             self._gap(force=True)  # the unknown future: one more unknown sample for Φ's until
         st = self._state()
-        n = st["NS"]
-        seen = set(self._names) if n > st["SLOW"] else self._seen
+        n = st["samples"]
+        seen = set(self._names) if n > st["slow_samples"] else self._seen
         hist = np.array(st["HIST"], dtype=float).reshape(n, len(self._names))
         cols = {nm: hist[:, k] for k, nm in enumerate(self._names)
                 if nm in seen and nm not in (S.TIME, self.psi_key)}
-        end = n if st["JUDGING"] else st["END"]
+        end = n if st["judging"] else st["end"]
         verdicts: dict[str, Verdict] = {}
         per_spec: dict[str, np.ndarray] = {}
         norms: dict[str, np.ndarray] = {}
@@ -524,32 +615,32 @@ class OnlineMonitor:
 
     def _verdict(self, i: int, st: dict, seen: set, open_end: bool) -> Verdict:
         it = self.items[i]
-        g = {k: st[f"{k}{i}"] for k in _STATE}
-        judging = st["JUDGING"]
+        g = {k: st[_v(k, i)] for k in ITEM_STATE}
+        judging = st["judging"]
         if it.spec is None:  # Φ: the until
-            if g["E"]:
-                value = lower = upper = g["B"]
+            if g["exact"]:
+                value = lower = upper = g["best"]
             else:
-                value = g["Bk"] if g["K"] else NAN
-                lower, upper = g["Bl"], g["Bu"]
+                value = g["best_known"] if g["known"] else NAN
+                lower, upper = g["best_low"], g["best_high"]
         else:  # Φi: "always" over the judged samples, as monitor.invariant_interval
             spread = self.spread[it.id]
-            value = g["U"]
+            value = g["worst"]
             upper = value + spread
-            lower = -INF if (g["X"] or (judging and (open_end or st["NS"] == 0))) else value - spread
+            lower = -INF if (g["unsure"] or (judging and (open_end or st["samples"] == 0))) else value - spread
         status = status_of(lower, upper)
         on_h = self._phi_spread if it.spec is None else bool(self.spread[it.id])  # bounds h: the datum counts
         reason = "" if status != UNKNOWN else unknown_reasons(
-            g["N"], self._gap_reasons, open_end and judging, self.h_uncertainty if on_h else 0.0)
+            g["lacking"], self._gap_reasons, open_end and judging, self.h_uncertainty if on_h else 0.0)
         first = None
-        if g["F"] is not None:
-            ft, fx, fh, fm = g["F"]
+        if g["first"] is not None:
+            ft, fx, fh, fm = g["first"]
             first = {"t": float(ft), "x": float(fx) if S.X in seen else None,
                      "h": float(fh) if S.H in seen else None, "margin": float(fm)}
-        intervals = [Interval(float(a), float(b), float(c), float(d), float(w)) for a, b, c, d, w in g["I"]]
-        if g["R"]:
-            intervals.append(Interval(float(g["RT"]), float(st["PT"]), float(g["RX"]), float(st["PX"]),
-                                      float(g["RW"])))
+        intervals = [Interval(float(a), float(b), float(c), float(d), float(w)) for a, b, c, d, w in g["runs"]]
+        if g["in_run"]:
+            intervals.append(Interval(float(g["run_t"]), float(st["prev_t"]), float(g["run_x"]), float(st["prev_x"]),
+                                      float(g["run_worst"])))
         exact = lower == upper or (math.isfinite(lower) and math.isfinite(upper))
         return Verdict(it.id, it.name, it.formula, status, float(value) if exact else None,
                        float(lower), float(upper), None, first, intervals, reason)

@@ -373,3 +373,48 @@ def test_monitors_of_one_specification_keep_their_own_state():
     va, vb = {v.id: v for v in a.finish(True)}, {v.id: v for v in b.finish(True)}
     assert va["phi2"].upper == 1.543 and vb["phi2"].status == VIOLATED
     assert vb["phi2"].upper == pytest.approx(1.543 - 3.0)
+
+
+def check_compiled_equals_reference(trace, setup, psi: bool):
+    """The compiled kernel against the plain-Python reference (specmon.online_reference): the
+    same status -- intervals, decisions announced -- after every sample and every gap, and the
+    same verdicts at the end."""
+    rows, gap_after, open_end = trace
+    values, unavailable, h_unc = setup
+    psi_key = "__psi" if psi else None
+    if psi:  # the window ends by distance (heights unknown): ψ given with each sample
+        rows = [dict(r, __psi=math.inf if (r.get(S.X) or 0.0) < 0 else -math.inf) for r in rows]
+    reasons = {i: f"gap after sample {i}" for i in range(len(rows))}
+    compiled = OnlineMonitor(PAPER, values, unavailable, h_uncertainty=h_unc, psi_key=psi_key)
+    reference = OnlineMonitor(PAPER, values, unavailable, h_uncertainty=h_unc, psi_key=psi_key, kernel="reference")
+    for i, row in enumerate(rows):
+        a, b = compiled.update(dict(row)), reference.update(dict(row))
+        assert a.ids == b.ids and a.undecidable == b.undecidable
+        assert all(same(p, q) for p, q in zip(a.bounds, b.bounds)), (i, a.bounds, b.bounds)
+        assert a.changes == b.changes, i
+        if gap_after[i]:
+            compiled.mark_gap(reasons[i])
+            reference.mark_gap(reasons[i])
+    state_a, state_b = compiled._state(), reference._state()
+    assert state_a.keys() == state_b.keys()
+    for k in state_a:
+        assert same(state_a[k], state_b[k]) or state_a[k] == state_b[k], k
+    assert_same_verdicts(compiled.finish(open_end), reference.finish(open_end))
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(traces(), settings_(), st.booleans())
+def test_compiled_kernel_equals_the_plain_reference(trace, setup, psi):
+    check_compiled_equals_reference(trace, setup, psi)
+
+
+def test_the_kernel_source_names_its_state():
+    """The generated code is readable: its state is the spelled-out names, one set per item."""
+    from specmon.online import GLOBAL_STATE, ITEM_STATE
+
+    mon = OnlineMonitor(PAPER, PAPER.values({"V_so": 39.5}), h_uncertainty=2.0)
+    for name in list(ITEM_STATE) + list(GLOBAL_STATE):
+        assert f"{name}_0" in mon._source or name in mon._source
+    assert "def update(sample):" in mon._source and "phi_margin" in mon._source
+    assert set(mon._state()) == {f"{k}_{i}" for i in range(len(mon.ids)) for k in ITEM_STATE} | set(GLOBAL_STATE) | {
+        "HIST"}
