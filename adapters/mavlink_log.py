@@ -19,7 +19,9 @@ Signals, one Trace per system id that sent positions:
 from __future__ import annotations
 
 import importlib
+import os
 import pkgutil
+import tempfile
 from collections import Counter, defaultdict
 
 import numpy as np
@@ -87,18 +89,30 @@ def read(path, sysid: int | None = None, dialect: str = "ardupilotmega", **_opti
     rows: dict[tuple[int, str], list[tuple]] = defaultdict(list)
     heartbeats: dict[int, dict] = {}
     bad_data: list[tuple[float, str]] = []
-    with _logs.quiet():
+    damage: list[Finding] = []
+    readable, readable_size = source, size
+    with _logs.quiet(), tempfile.TemporaryDirectory() as tmp:
         try:
             conn = mavutil.mavlink_connection(source, dialect=dialect)
         except Exception as exc:  # pymavlink raises anything from OSError to struct.error
-            raise InputError(f"pymavlink cannot open it as a MAVLink log: {exc}", source) from None
+            # Its indexer stops on bytes that look like the first record of a message type but do
+            # not decode (pymavlink 2.4.50: AttributeError '_instance_field' after 2 KB of
+            # garbage): the records that are valid are read from a copy without the rest.
+            readable, damage = _valid_copy(source, size, dialect, tmp)
+            if readable is None:
+                raise InputError(f"no valid tlog record: pymavlink cannot open it as a MAVLink log "
+                                 f"({type(exc).__name__}: {exc})", source) from None
+            readable_size = os.path.getsize(readable)
+            try:
+                conn = mavutil.mavlink_connection(readable, dialect=dialect)
+            except Exception as exc2:
+                raise InputError(f"pymavlink cannot open it as a MAVLink log: {exc2}", source) from None
         try:
             _collect(conn, rows, heartbeats, bad_data)
-            index = _packet_index(conn, size)
+            index = _packet_index(conn, readable_size)
         finally:
             conn.close()
-
-    quality = _file_findings(index, size, bad_data, source)
+        quality = damage + _file_findings(index, readable_size, bad_data, readable)
     systems = sorted({sid for (sid, mtype) in rows if mtype in POSITION_TYPES})
     if not systems:
         counts = Counter({mtype: len(v) for (sid, mtype), v in rows.items()})
@@ -113,6 +127,72 @@ def read(path, sysid: int | None = None, dialect: str = "ardupilotmega", **_opti
         systems = [sysid]
     return [_trace_for(sid, rows, heartbeats.get(sid, {}), index, quality, source, dialect, systems)
             for sid in systems]
+
+
+# --- a damaged log -----------------------------------------------------------------------------
+def _valid_copy(source: str, size: int, dialect: str, folder: str) -> tuple[str | None, list[Finding]]:
+    """A copy of the valid tlog records of ``source`` in ``folder`` (None if there is none), and a
+    finding per damaged byte range left out, in the original file's offsets."""
+    mav = importlib.import_module(f"pymavlink.dialects.v20.{dialect}").MAVLink(None)
+    with open(source, "rb") as fh:
+        data = fh.read()
+    records: list[tuple[int, int, float]] = []  # (start, end, receive time)
+    ofs = 0
+    while ofs + 10 <= size:
+        rec = _record_at(data, ofs, mav, records[-1][2] if records else None)
+        if rec is None:
+            ofs += 1  # not a record: look for the next one byte by byte
+            continue
+        records.append((ofs, ofs + rec[0], rec[1]))
+        ofs += rec[0]
+    if not records:
+        return None, []
+    starts = np.array([r[0] for r in records], dtype=np.int64)
+    lengths = np.array([r[1] - r[0] for r in records], dtype=np.int64)
+    times = np.array([r[2] for r in records])
+
+    def time_before(o):
+        i = int(np.searchsorted(starts, o)) - 1
+        return float(times[i]) if i >= 0 else None
+
+    def time_after(o):
+        i = int(np.searchsorted(starts, o))
+        return float(times[i]) if i < len(times) else None
+
+    damage = []
+    for s in _logs.uncovered(starts, lengths, size):
+        where = "at the end of the file" if s.end >= size else "inside the file"
+        damage.append(Finding("corrupt", f"bytes {s.start}-{s.end - 1} ({s.size} bytes, {where}) are not valid "
+                                         "tlog records: skipped; the valid records around them are read",
+                              time_before(s.start), time_after(s.end), "warning"))
+    path = os.path.join(folder, "valid.tlog")
+    with open(path, "wb") as out:
+        for a, b, _ in records:
+            out.write(data[a:b])
+    return path, damage
+
+
+def _record_at(data: bytes, ofs: int, mav, t_prev: float | None) -> tuple[int, float] | None:
+    """(length, receive time) of a valid tlog record at ``ofs``: a plausible timestamp (within a
+    day of the previous record's), a whole MAVLink packet, a good CRC where the dialect knows
+    the message (an unknown id cannot be checked and is kept, as pymavlink's indexer keeps it)."""
+    marker = data[ofs + 8]
+    if marker not in (0xFD, 0xFE):
+        return None
+    tusec = int.from_bytes(data[ofs:ofs + 8], "big")
+    if not _EPOCH_2000_US <= tusec <= _EPOCH_2100_US:
+        return None
+    t = tusec * 1e-6
+    if t_prev is not None and abs(t - t_prev) > 86400.0:
+        return None
+    length = _record_length(marker, data[ofs + 9], data[ofs + 10] if marker == 0xFD else 0)
+    if ofs + length > len(data):
+        return None
+    try:
+        mav.decode(bytearray(data[ofs + 8:ofs + length]))
+    except Exception:  # pymavlink's MAVError (CRC, length), struct.error on a short header
+        return None
+    return length, t
 
 
 # --- reading -----------------------------------------------------------------------------
