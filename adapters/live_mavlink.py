@@ -8,8 +8,13 @@ arrives to a ``.tlog`` and turned into samples for :class:`specmon.live.LiveSess
 * Recording: each packet that decodes (CRC good) is written as it arrives, in the tlog layout
   QGroundControl and MAVProxy write (8-byte big-endian µs receive time, then the packet's own
   bytes), and the file is flushed and fsync'ed at least every second, so a crash of the
-  monitor, the link or the machine loses at most a second.  The sample times are the same
-  receive times, so ``specmon check`` of the recording sees what the live monitor saw.
+  monitor, the link or the machine loses at most a second.
+* Time: a sample is stamped with the vehicle's own clock (time_boot_ms, time_usec) anchored to
+  UTC on the receive time of its first stamped message (:mod:`specmon.adapters.mavlink_clock`),
+  so a stream faster than real time (SITL with a speed-up, a tlog played at 30x) or a burst
+  after a stall keeps its samples where they were flown.  The recording keeps the receive
+  times; the tlog reader puts the recording on the same vehicle clock, so ``specmon check`` of
+  it sees what the live monitor saw.
 * Faults: bytes that do not decode (garbage, CRC errors) come back from pymavlink as
   BAD_DATA and are counted and skipped; sequence numbers give lost, duplicated and
   reordered packets and a sender that restarted (counted; the samples go on in arrival
@@ -22,6 +27,7 @@ arrives to a ``.tlog`` and turned into samples for :class:`specmon.live.LiveSess
 from __future__ import annotations
 
 import math
+from collections import deque
 import os
 import time
 from dataclasses import dataclass, field
@@ -32,9 +38,9 @@ from specmon import signals as S
 from specmon.errors import InputError
 
 from . import _logs
+from .mavlink_clock import VehicleClock
+from .mavlink_log import AIR_DATA_MAX_GAP_S, ATTITUDE_MAX_GAP_S, WANTED
 
-ATTITUDE_MAX_AGE_S = 0.5  # as the log reader's ATTITUDE_MAX_GAP_S
-AIR_DATA_MAX_AGE_S = 1.5
 LOOPBACK = "127.0.0.1"
 FLUSH_EVERY_S = 1.0
 REORDER_WINDOW = 16
@@ -133,12 +139,13 @@ class SystemState:
     """What one system last said that a position sample carries along."""
 
     has_gpi: bool = False
-    attitude: tuple | None = None  # (t, phi, theta, psi, p, q, r) deg, deg/s: the latest
-    previous_attitude: tuple | None = None
+    # the latest ATTITUDE messages, (t, phi, theta, psi, p, q, r) deg, deg/s, in arrival order
+    attitudes: deque = field(default_factory=lambda: deque(maxlen=64))
     waiting: list = field(default_factory=list)  # positions waiting for the next ATTITUDE
     airspeed: tuple | None = None  # (t, m/s)
     climb: tuple | None = None  # (t, m/s) VFR_HUD climb, for GPS_RAW_INT positions
     heartbeat: dict = field(default_factory=dict)
+    clock: VehicleClock = field(default_factory=VehicleClock)  # the vehicle's time axis
 
 
 def position_sample(msg, t: float, state: SystemState) -> dict | None:
@@ -157,14 +164,14 @@ def position_sample(msg, t: float, state: SystemState) -> dict | None:
             return None
         gs = math.nan if msg.vel == 65535 else msg.vel * 0.01
         trk = math.nan if msg.cog == 65535 else msg.cog * 0.01
-        climb = state.climb[1] if state.climb and t - state.climb[0] <= AIR_DATA_MAX_AGE_S else math.nan
+        climb = state.climb[1] if state.climb and t - state.climb[0] <= AIR_DATA_MAX_GAP_S else math.nan
         sample = {S.TIME: t, S.LAT: msg.lat * 1e-7, S.LON: msg.lon * 1e-7, S.ALT: msg.alt * 1e-3,
                   S.GROUNDSPEED: gs, S.TRACK: trk, S.VERTICAL_RATE: climb}
         r = math.radians(trk)
         vned = (gs * math.cos(r), gs * math.sin(r), -climb)
     else:
         return None
-    if state.airspeed and t - state.airspeed[0] <= AIR_DATA_MAX_AGE_S:
+    if state.airspeed and t - state.airspeed[0] <= AIR_DATA_MAX_GAP_S:
         sample[S.AIRSPEED] = state.airspeed[1]
     sample["_vned"] = vned
     return sample
@@ -176,11 +183,11 @@ ATTITUDE_KEYS = (S.PHI, S.THETA, S.PSI, S.P, S.Q, S.R)
 def with_attitude(sample: dict, before: tuple | None, after: tuple | None) -> dict:
     """The attitude at the sample's time, as the log reader's ``onto`` gives it, and the
     body-frame velocity from it: linear between the ATTITUDE messages around it (ψ on the
-    circle), held past the ends, unknown farther than ATTITUDE_MAX_AGE_S from both."""
+    circle), held past the ends, unknown farther than ATTITUDE_MAX_GAP_S from both."""
     t = sample[S.TIME]
     out = {k: v for k, v in sample.items() if k != "_vned"}
     near = min(abs(t - a[0]) for a in (before, after) if a is not None)
-    if near > ATTITUDE_MAX_AGE_S:
+    if near > ATTITUDE_MAX_GAP_S:
         vals = [math.nan] * 6
     elif before is None or after is None or after[0] == before[0]:
         vals = list((before or after)[1:])
@@ -198,14 +205,20 @@ def with_attitude(sample: dict, before: tuple | None, after: tuple | None) -> di
     return out
 
 
+def _bracket(attitudes, t: float) -> tuple[tuple | None, tuple | None]:
+    """The latest attitude at or before ``t`` and the earliest at or after it (vehicle time)."""
+    before = max((a for a in attitudes if a[0] <= t), key=lambda a: a[0], default=None)
+    after = min((a for a in attitudes if a[0] >= t), key=lambda a: a[0], default=None)
+    return before, after
+
+
 def remember(msg, t: float, state: SystemState) -> None:
     """Keep what later position samples carry along (attitude, air data, heartbeat)."""
     mtype = msg.get_type()
     if mtype == "ATTITUDE":
         d = math.degrees
-        state.previous_attitude = state.attitude
-        state.attitude = (t, d(msg.roll), d(msg.pitch), d(msg.yaw) % 360.0,
-                          d(msg.rollspeed), d(msg.pitchspeed), d(msg.yawspeed))
+        state.attitudes.append((t, d(msg.roll), d(msg.pitch), d(msg.yaw) % 360.0,
+                                d(msg.rollspeed), d(msg.pitchspeed), d(msg.yawspeed)))
     elif mtype == "VFR_HUD":
         state.airspeed = (t, float(msg.airspeed))
         state.climb = (t, float(msg.climb))
@@ -357,41 +370,58 @@ class MavlinkLink:
     def samples(self, timeout: float = 0.2) -> Iterator[tuple[int, dict] | float | None]:
         """``(sysid, sample)`` for each position, the receive time of other packets, None idle.
 
-        A system that sends ATTITUDE has each position wait for the next ATTITUDE (a few tens
-        of ms), so that its attitude is interpolated as the log reader interpolates it.
+        A system that sends ATTITUDE has each position wait for an ATTITUDE at or after its
+        time (a few tens of ms), so that its attitude is interpolated between the two around it
+        on the vehicle's clock, as the log reader interpolates it.
         """
         for item in self.messages(timeout):
             if item is None:
                 yield from self._expire(time.time())
                 yield None
                 continue
-            t, msg, _ = item
+            arrival, msg, _ = item
             sid = msg.get_srcSystem()
             state = self.systems.setdefault(sid, SystemState())
+            if msg.get_type() not in WANTED:  # the clock sees what the tlog reader sees
+                yield arrival
+                continue
+            t = state.clock.time(msg, arrival)
             remember(msg, t, state)
             if msg.get_type() == "ATTITUDE":
                 ready = [p for p in state.waiting if p[S.TIME] <= t]
                 state.waiting = [p for p in state.waiting if p[S.TIME] > t]
                 for p in ready:
-                    yield sid, with_attitude(p, state.previous_attitude, state.attitude)
+                    yield sid, with_attitude(p, *_bracket(state.attitudes, p[S.TIME]))
             sample = position_sample(msg, t, state)
             if sample is None:
-                yield from self._expire(t)
-                yield t
+                yield from self._expire(arrival)
+                yield arrival
                 continue
             self.stats.positions += 1
-            if state.attitude is None:
+            if not state.attitudes:
                 sample.pop("_vned")
                 yield sid, sample
+                continue
+            before, after = _bracket(state.attitudes, t)
+            if after is not None and not state.waiting:  # an attitude at or after it came first
+                yield sid, with_attitude(sample, before, after)
             else:
                 state.waiting.append(sample)
-                yield from self._expire(t)
+                yield from self._expire(arrival)
 
-    def _expire(self, now: float):
-        """Positions that waited longer than an attitude may be away: the latest one holds."""
+    def _expire(self, wall: float):
+        """Positions that waited longer than an attitude may be away (on the vehicle's clock,
+        now): the latest attitude holds for them."""
         for sid, state in self.systems.items():
-            while state.waiting and now - state.waiting[0][S.TIME] > ATTITUDE_MAX_AGE_S:
-                yield sid, with_attitude(state.waiting.pop(0), state.attitude, None)
+            now = state.clock.now(wall)
+            while state.waiting and now - state.waiting[0][S.TIME] > ATTITUDE_MAX_GAP_S:
+                p = state.waiting.pop(0)
+                yield sid, with_attitude(p, *_bracket(state.attitudes, p[S.TIME]))
+
+    def now(self, wall: float | None = None) -> float:
+        """The stream's time now: the latest vehicle time heard, plus the wall time since."""
+        wall = time.time() if wall is None else wall
+        return max((s.clock.now(wall) for s in self.systems.values()), default=wall)
 
     def send_statustext(self, text: str, severity: int = 4) -> None:
         """STATUSTEXT to the ground station (severity 4 = MAV_SEVERITY_WARNING)."""

@@ -32,8 +32,11 @@ from specmon.errors import InputError
 from specmon.trace import Finding, Trace
 
 from . import _logs
+from .mavlink_clock import VehicleClock
 
 FORMAT = "tlog"
+TIME_BASIS = ("POSIX s: the vehicle's time since boot (time_boot_ms / time_usec) anchored to the receive time "
+              "of its first time-stamped message, as the live link has it")
 WANTED = ["HEARTBEAT", "GLOBAL_POSITION_INT", "GPS_RAW_INT", "ATTITUDE", "VFR_HUD", "BAD_DATA"]
 POSITION_TYPES = ("GLOBAL_POSITION_INT", "GPS_RAW_INT")
 MAX_RECORD = 8 + 12 + 255 + 13  # timestamp + MAVLink 2 header/CRC + payload + signature
@@ -90,6 +93,7 @@ def read(path, sysid: int | None = None, dialect: str = "ardupilotmega", **_opti
     heartbeats: dict[int, dict] = {}
     bad_data: list[tuple[float, str]] = []
     damage: list[Finding] = []
+    clocks: dict[int, VehicleClock] = {}
     readable, readable_size = source, size
     with _logs.quiet(), tempfile.TemporaryDirectory() as tmp:
         try:
@@ -108,7 +112,7 @@ def read(path, sysid: int | None = None, dialect: str = "ardupilotmega", **_opti
             except Exception as exc2:
                 raise InputError(f"pymavlink cannot open it as a MAVLink log: {exc2}", source) from None
         try:
-            _collect(conn, rows, heartbeats, bad_data)
+            _collect(conn, rows, heartbeats, bad_data, clocks)
             index = _packet_index(conn, readable_size)
         finally:
             conn.close()
@@ -125,7 +129,7 @@ def read(path, sysid: int | None = None, dialect: str = "ardupilotmega", **_opti
             raise InputError(f"no positions from system {sysid} in the log; systems with positions: "
                              f"{', '.join(map(str, systems))}", source, "--sysid")
         systems = [sysid]
-    return [_trace_for(sid, rows, heartbeats.get(sid, {}), index, quality, source, dialect, systems)
+    return [_trace_for(sid, rows, heartbeats.get(sid, {}), index, quality, source, dialect, systems, clocks[sid])
             for sid in systems]
 
 
@@ -197,29 +201,40 @@ def _record_at(data: bytes, ofs: int, mav, t_prev: float | None) -> tuple[int, f
 
 # --- reading -----------------------------------------------------------------------------
 
-def _collect(conn, rows, heartbeats, bad_data) -> None:
-    """Pull the wanted messages out; field access stays in this one loop for speed."""
+def _collect(conn, rows, heartbeats, bad_data, clocks: dict[int, VehicleClock]) -> None:
+    """Pull the wanted messages out; field access stays in this one loop for speed.  Each
+    system's messages are put on its own clock (:mod:`specmon.adapters.mavlink_clock`), and a
+    position takes the last VFR_HUD before it in the file (its time, airspeed and climb), as
+    the live link puts and pairs them as they arrive."""
+    air: dict[int, tuple[float, float, float]] = {}
+    no_air = (np.nan, np.nan, np.nan)
     while True:
         msg = conn.recv_match(type=WANTED)
         if msg is None:
             return
         mtype = msg.get_type()
-        t = msg._timestamp
+        arrival = msg._timestamp  # the tlog record's receive time
         ofs = getattr(conn, "offset", -1)  # mavmmaplog: byte offset of this record
         if mtype == "BAD_DATA":
-            bad_data.append((t, str(getattr(msg, "reason", ""))))
+            bad_data.append((arrival, str(getattr(msg, "reason", ""))))
             continue
         sid = msg.get_srcSystem()
+        clock = clocks.get(sid)
+        if clock is None:
+            clock = clocks[sid] = VehicleClock()
+        t = clock.time(msg, arrival)
         if mtype == "GLOBAL_POSITION_INT":
             rows[sid, mtype].append((t, msg.lat, msg.lon, msg.alt, msg.relative_alt,
-                                     msg.vx, msg.vy, msg.vz, ofs))
+                                     msg.vx, msg.vy, msg.vz, ofs, *air.get(sid, no_air)))
         elif mtype == "GPS_RAW_INT":
-            rows[sid, mtype].append((t, msg.lat, msg.lon, msg.alt, msg.vel, msg.cog, msg.fix_type, ofs))
+            rows[sid, mtype].append((t, msg.lat, msg.lon, msg.alt, msg.vel, msg.cog, msg.fix_type, ofs,
+                                     *air.get(sid, no_air)))
         elif mtype == "ATTITUDE":
             rows[sid, mtype].append((t, msg.roll, msg.pitch, msg.yaw,
                                      msg.rollspeed, msg.pitchspeed, msg.yawspeed))
         elif mtype == "VFR_HUD":
             rows[sid, mtype].append((t, msg.airspeed, msg.groundspeed, msg.climb, msg.alt))
+            air[sid] = (t, float(msg.airspeed), float(msg.climb))
         elif mtype == "HEARTBEAT":
             rows[sid, mtype].append((t,))
             if msg.autopilot != MAV_AUTOPILOT_INVALID and sid not in heartbeats:
@@ -337,25 +352,38 @@ def _unknown_frames(chunk: bytes) -> Counter | None:
 
 # --- one system -> one Trace ---------------------------------------------------------------
 
+def _air(t: np.ndarray, positions: pd.DataFrame, column: str) -> np.ndarray:
+    """The air data paired with each position (the last VFR_HUD before it), NaN when older than
+    AIR_DATA_MAX_GAP_S or when none came before."""
+    age = t - positions["t_air"].to_numpy(dtype=float)
+    return np.where(age <= AIR_DATA_MAX_GAP_S, positions[column].to_numpy(dtype=float), np.nan)
+
+
 def _frame(rows: list[tuple], columns: list[str]) -> pd.DataFrame:
     return pd.DataFrame.from_records(rows, columns=columns) if rows else pd.DataFrame(columns=columns)
 
 
 def _trace_for(sid: int, rows, heartbeat: dict, index: _Index | None, file_quality: list[Finding],
-               source: str, dialect: str, systems: list[int]) -> Trace:
+               source: str, dialect: str, systems: list[int], clock: VehicleClock) -> Trace:
+    air = ["t_air", "air_airspeed", "air_climb"]  # the last VFR_HUD before each position
     gpi = _frame(rows.get((sid, "GLOBAL_POSITION_INT"), []),
-                 ["t", "lat", "lon", "alt", "relative_alt", "vx", "vy", "vz", "ofs"])
+                 ["t", "lat", "lon", "alt", "relative_alt", "vx", "vy", "vz", "ofs", *air])
     gps = _frame(rows.get((sid, "GPS_RAW_INT"), []),
-                 ["t", "lat", "lon", "alt", "vel", "cog", "fix_type", "ofs"])
+                 ["t", "lat", "lon", "alt", "vel", "cog", "fix_type", "ofs", *air])
     att = _frame(rows.get((sid, "ATTITUDE"), []), ["t", "roll", "pitch", "yaw", "p", "q", "r"])
     vfr = _frame(rows.get((sid, "VFR_HUD"), []), ["t", "airspeed", "groundspeed", "climb", "alt"])
     gpi = gpi[(gpi["lat"] != 0) | (gpi["lon"] != 0)]  # autopilots send zeros before the first fix
     gps_fix = gps[gps["fix_type"] >= 3]
     quality: list[Finding] = list(file_quality)
+    if clock.resets:
+        quality.append(Finding("clock", f"the vehicle's clock restarted {clock.resets} time(s) (time since boot "
+                                        "went back: a reboot); its times were anchored again on the receive time",
+                               severity="info"))
     notes: dict[str, str] = {}
     vned = None
 
     if len(gpi):
+        pos = gpi
         t = gpi["t"].to_numpy(dtype=float)
         d = pd.DataFrame({S.TIME: t, S.LAT: gpi["lat"] * 1e-7, S.LON: gpi["lon"] * 1e-7,
                           S.ALT: gpi["alt"] * 1e-3})
@@ -369,6 +397,7 @@ def _trace_for(sid: int, rows, heartbeat: dict, index: _Index | None, file_quali
             notes["altitude_note"] += "; alt_geometric = GPS_RAW_INT.alt (GNSS, m MSL)"
         position_source = "GLOBAL_POSITION_INT"
     elif len(gps_fix):
+        pos = gps_fix
         t = gps_fix["t"].to_numpy(dtype=float)
         d = pd.DataFrame({S.TIME: t, S.LAT: gps_fix["lat"] * 1e-7, S.LON: gps_fix["lon"] * 1e-7,
                           S.ALT: gps_fix["alt"] * 1e-3})
@@ -377,7 +406,7 @@ def _trace_for(sid: int, rows, heartbeat: dict, index: _Index | None, file_quali
         cog = gps_fix["cog"].to_numpy(dtype=float)
         d[S.GROUNDSPEED] = np.where(vel == 65535, np.nan, vel * 0.01)  # UINT16_MAX: unknown
         d[S.TRACK] = np.where(cog == 65535, np.nan, cog * 0.01)
-        d[S.VERTICAL_RATE] = _logs.hold(t, vfr["t"], vfr["climb"], AIR_DATA_MAX_GAP_S) if len(vfr) else np.nan
+        d[S.VERTICAL_RATE] = _air(t, pos, "air_climb") if len(vfr) else np.nan
         trk = np.radians(d[S.TRACK].to_numpy(dtype=float))
         gs = d[S.GROUNDSPEED].to_numpy(dtype=float)
         vned, vsource = (gs * np.cos(trk), gs * np.sin(trk), -d[S.VERTICAL_RATE].to_numpy(dtype=float)), \
@@ -399,8 +428,8 @@ def _trace_for(sid: int, rows, heartbeat: dict, index: _Index | None, file_quali
         for col, src in ((S.P, "p"), (S.Q, "q"), (S.R, "r")):
             d[col] = _logs.onto(t, at, np.degrees(att[src]), ATTITUDE_MAX_GAP_S)
     if len(vfr):
-        # the latest VFR_HUD, as a live link has it when the position arrives (specmon live)
-        d[S.AIRSPEED] = _logs.hold(t, vfr["t"], vfr["airspeed"], AIR_DATA_MAX_GAP_S)
+        # the last VFR_HUD before the position, as a live link has it when the position arrives
+        d[S.AIRSPEED] = _air(t, pos, "air_airspeed")
     d[S.LINE] = (1 + index.message_number(ofs)) if index is not None and (ofs >= 0).all() \
         else np.arange(1, len(d) + 1)
     notes["velocity_note"] = _logs.add_body_velocity(d, *vned, source=vsource)
@@ -412,7 +441,7 @@ def _trace_for(sid: int, rows, heartbeat: dict, index: _Index | None, file_quali
     counts = {mtype: len(rows.get((sid, mtype), [])) for mtype in WANTED if mtype != "BAD_DATA"}
     aircraft = {"sysid": sid, **{k: heartbeat[k] for k in ("type", "autopilot") if k in heartbeat}}
     meta = {"position_source": position_source, "dialect": dialect, "message_counts": counts,
-            "systems": systems, "time_basis": "POSIX s (tlog receive timestamps)",
+            "systems": systems, "time_basis": TIME_BASIS, "clock_resets": clock.resets,
             "line_basis": "number of the record in the tlog (1-based)", **notes}
     return _logs.make_trace(d, source, FORMAT, aircraft, meta, quality)
 

@@ -26,10 +26,13 @@ holds -- the alignment cone, gate and end (:class:`specmon.approach.Alignment`,
 the reasons (:mod:`specmon.verdict`).  The tests feed every real flight of the repository to
 both, sample by sample.
 
-Staleness: a link silent for ``stale_after_s`` shows as stale; silent for longer than the
-maximum gap, the monitor is told (``mark_gap``), so a verdict is never kept as satisfied
-over data that did not arrive; silent for ``vanish_after_s``, the aircraft is closed and its
-approach reported, so memory stays bounded however many aircraft pass.
+Time is the source's (the vehicle's clock for MAVLink, the receiver's for SBS): the session is
+told the source's time now (``tick``).  Staleness: a link silent for ``stale_after_s`` shows
+as stale, and silent for longer than the maximum gap as such; whether the silence is a gap in
+the data is said by the next sample's own time, as offline (a stalled radio may still deliver
+what it buffered), and an approach that ends in silence ends open, so a verdict is never
+satisfied over data that did not arrive; silent for ``vanish_after_s``, the aircraft is closed
+and its approach reported, so memory stays bounded however many aircraft pass.
 """
 
 from __future__ import annotations
@@ -128,7 +131,7 @@ class VerdictChange(Event):
 @dataclass
 class Stale(Event):
     silence_s: float
-    gap_marked: bool
+    gap_marked: bool  # silent for longer than the maximum gap
 
 
 @dataclass
@@ -220,23 +223,9 @@ class Candidate:
     # aligned sample, and a later new lowest point — and is then fed; on a steady descent
     # that is at once.  Entries: [item, after it an aligned sample, after it a new minimum].
     pending: list = field(default_factory=list)
-    silence: "_Silence | None" = None  # the gap marked while the link is silent
 
     def score(self) -> float:
         return float(np.median(self.near_abs_y)) if self.near_abs_y else self.last_abs_y
-
-
-@dataclass
-class _Silence:
-    """Where the gap of a silent link was marked: a pending entry, or (None) the monitor."""
-
-    entry: list | None
-
-    def reword(self, reason: str, monitor) -> None:
-        if self.entry is not None:
-            self.entry[0] = reason
-        else:
-            monitor.reword_gap(reason)
 
 
 @dataclass
@@ -579,8 +568,7 @@ class LiveSession:
         events: list[Event] = []
         t = float(sample[S.TIME])
         prev = tr.last_fed_t
-        silence_ended = tr.gap_marked
-        gap = prev is not None and t - prev > tr.max_gap(self.config) and not tr.gap_marked
+        gap = prev is not None and t - prev > tr.max_gap(self.config)
         if gap:
             tr.counters["gaps"] += 1
         tr.gap_marked = False
@@ -597,10 +585,6 @@ class LiveSession:
             self._track_y(c, fs)
             if c.done or c.segment_end_t is not None:
                 continue
-            if silence_ended and c.silence is not None:
-                # the link's silence, marked when it began, is now a gap of known length
-                c.silence.reword(gap_in_data(t - prev, prev_x), c.monitor)
-            c.silence = None
             if gap and (c.pending or c.window.samples):  # offline: only gaps within the window
                 c.pending.append([gap_in_data(t - prev, prev_x), False, False])
             c.pending.append([fs, False, False])
@@ -750,20 +734,9 @@ class LiveSession:
                 if tr.phase == "established":
                     gap = silence > tr.max_gap(self.config)
                     if gap and not tr.gap_marked:
-                        # the link went quiet: what it did not say is unknown, at once
-                        # (reworded as the offline gap when the link speaks again: its length known)
-                        reason = f"link silent for more than {tr.max_gap(self.config):.1f} s"
-                        for c in tr.candidates:
-                            if c.done or c.segment_end_t is not None:
-                                continue
-                            if c.pending:
-                                entry = [reason, False, False]
-                                c.pending.append(entry)
-                                c.silence = _Silence(entry)
-                            elif c.window.samples:
-                                c.monitor.mark_gap(reason)
-                                c.silence = _Silence(None)
-                        tr.counters["gaps"] += 1
+                        # silent past the maximum gap: said on screen at once; whether it is a gap
+                        # in the data is for the next sample's own time to say (a stalled radio
+                        # may deliver what it buffered), and an end without one is an open end
                         tr.gap_marked = True
                         events.append(Stale(key, now, silence, True))
                         tr.stale = True
@@ -792,9 +765,6 @@ class LiveSession:
         verdicts: list[Verdict] = []
         not_judged = ""
         for c in tr.candidates:
-            if c.silence is not None:  # silent to the end: the data end there, offline no gap
-                c.silence.reword("", c.monitor)
-                c.silence = None
             if reason == "go-around":
                 c.pending.clear()  # after the lowest point: not in the window
             else:

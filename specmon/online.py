@@ -552,15 +552,6 @@ class OnlineMonitor:
             self._gap_reasons.append(reason)
         self._gap()  # nothing before the first sample is judged; a gap is one unknown sample
 
-    def reword_gap(self, reason: str) -> None:
-        """The reason of the last gap marked, now that more is known of it (its length);
-        an empty ``reason`` drops it (the gap stays: behaviour there is still unknown)."""
-        if self._gap_reasons:
-            if reason:
-                self._gap_reasons[-1] = reason
-            else:
-                self._gap_reasons.pop()
-
     @property
     def samples(self) -> int:
         return self._state()["samples"]

@@ -107,6 +107,18 @@ def tlog_packets(path: str, t_from: float, t_to: float) -> list[tuple[float, byt
     return out
 
 
+def timed(records: list[tuple[float, bytes]], speed: float) -> list:
+    """A sender schedule that plays (time, packet) records at ``speed`` times their own pace."""
+    out: list = [("pace", 0.0)]
+    prev = records[0][0]
+    for t, pkt in records:
+        if t > prev:
+            out.append(("sleep", (t - prev) / speed))
+        out.append(pkt)
+        prev = t
+    return out
+
+
 class MavlinkSender(threading.Thread):
     """Sends a schedule through a pymavlink ``udpout`` connection to 127.0.0.1:port.
 

@@ -67,10 +67,12 @@ def landing(trace) -> dict:
 
 
 def test_tlog_and_bin_agree_at_the_same_times(tlog, binlog):
-    """Both files carry the same POS rows: same clock (README: GPS week/ms = tlog µs)."""
+    """Both files carry the same POS rows on the same clock: the bin's GPS-anchored TimeUS, the
+    tlog's time_boot_ms (ms) anchored on its first record's receive time (README: those are the
+    same µs)."""
     a, b = tlog.data, binlog.data
     assert len(a) == len(b) == 17026
-    np.testing.assert_allclose(a["time"], b["time"], atol=2e-6)  # tlog µs rounding
+    np.testing.assert_allclose(a["time"], b["time"], rtol=0, atol=1e-3)  # time_boot_ms is whole ms
     np.testing.assert_allclose(a["lat"], b["lat"], atol=1e-7)
     np.testing.assert_allclose(a["lon"], b["lon"], atol=1e-7)
     np.testing.assert_allclose(a["alt"], b["alt"], atol=1e-3)  # tlog alt in mm
@@ -79,7 +81,8 @@ def test_tlog_and_bin_agree_at_the_same_times(tlog, binlog):
     moving = a["groundspeed"].to_numpy() > 2
     np.testing.assert_allclose(a["groundspeed"][moving], b["groundspeed"][moving], atol=0.05)
     np.testing.assert_allclose(a["vertical_rate"], b["vertical_rate"], atol=0.05)
-    np.testing.assert_allclose(a["alt_geometric"], b["alt_geometric"], atol=0.01)
+    # GPS altitude interpolated onto the positions' times: those are whole ms in the tlog
+    np.testing.assert_allclose(a["alt_geometric"], b["alt_geometric"], atol=0.05)
     assert binlog.meta["time_basis"].startswith("POSIX")
 
 

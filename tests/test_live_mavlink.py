@@ -17,7 +17,7 @@ from specmon.live import Completed, Established, LiveConfig, LiveSession, Stale,
 from specmon.runways import RunwayDatabase, runway_from_file
 from specmon.spec import load_spec
 
-from live_senders import MavlinkSender, free_port, synthetic_approach, tlog_packets
+from live_senders import MavlinkSender, free_port, synthetic_approach, timed, tlog_packets
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -60,7 +60,6 @@ def drive(schedule, tmp_path, runway=KARB, vso=VSO, spec=SPEC, pace_s=PACE, limi
     idle_since = None
     try:
         for item in link.samples(timeout=0.05):
-            now = time.time()
             if isinstance(item, tuple):
                 sid, sample = item
                 events += session.add(f"sysid {sid}", sample, {"sysid": sid})
@@ -69,7 +68,7 @@ def drive(schedule, tmp_path, runway=KARB, vso=VSO, spec=SPEC, pace_s=PACE, limi
                 idle_since = idle_since or time.monotonic()
                 if time.monotonic() - idle_since > 0.3:
                     break
-            events += session.tick(now)
+            events += session.tick(link.now())  # the stream's own clock (the vehicle's)
             assert time.monotonic() < deadline, "live loop did not finish in time"
         events += session.close()
     finally:
@@ -199,29 +198,31 @@ def test_packets_reordered(tmp_path):
 
 
 def test_burst_after_a_stall(tmp_path):
+    """The radio stalls 1.5 s, then delivers what it buffered at once: on the vehicle's own
+    clock the samples are where they were flown, so the burst is neither spikes nor a gap."""
     pkts = synthetic_approach(KARB)
     k = len(pkts) // 2
     # a 1.5 s stall, then what the radio buffered (1.5 s at 8×: 60 positions) arrives at once
     schedule = pkts[:k] + [("sleep", 1.5), ("pace", 0.0)] + pkts[k:k + 70] + [("pace", PACE)] + pkts[k + 70:]
     events, link, record, _ = drive(schedule, tmp_path)
     stale = [e for e in events if isinstance(e, Stale)]
-    assert stale and any(e.gap_marked for e in stale)
+    assert stale and any(e.gap_marked for e in stale)  # the silence is shown as it happens
     online = assert_same_as_offline(events, record)
-    assert online[0].status == "unknown"  # never satisfied over the stall
-    # the burst's positions arrive faster than any aircraft flies: spikes, dropped on both sides
-    spikes = completed(events).counters["spike"]
-    assert spikes > 10
+    assert online[0].status == "satisfied"  # nothing was missing from the data
+    assert completed(events).counters["spike"] == 0
 
 
 def test_link_silent_for_seconds_goes_unknown_not_satisfied(tmp_path):
+    """The vehicle's data stop for seconds of its own time (and the link with them): a gap,
+    unknown on both sides with the offline checker's reason."""
     pkts = synthetic_approach(KARB)
     k = len(pkts) // 3
-    events, link, record, _ = drive(pkts[:k] + [("sleep", 2.0)] + pkts[k:], tmp_path)
+    events, link, record, _ = drive(pkts[:k] + [("sleep", 2.0)] + pkts[k + 40:], tmp_path)
     stale = [e for e in events if isinstance(e, Stale)]
-    assert [e.gap_marked for e in stale][:2] == [False, True]  # stale first, then a gap
+    assert [e.gap_marked for e in stale][:2] == [False, True]  # stale first, then past the maximum gap
     online = assert_same_as_offline(events, record)
     assert [v.status for v in online[:6]] == ["unknown"] * 6
-    assert "phi1: gap of 2 s in the data at x = " in online[0].reason  # as the offline checker words it
+    assert "phi1: gap of 7 s in the data at x = " in online[0].reason  # as the offline checker words it
 
 
 def test_sender_restarting(tmp_path):
@@ -281,7 +282,7 @@ def test_serial_link_through_a_pseudo_terminal(tmp_path):
                 idle = idle or time.monotonic()
                 if time.monotonic() - idle > 0.3:
                     break
-            events += session.tick(time.time())
+            events += session.tick(link.now())
             assert time.monotonic() < deadline
         events += session.close()
     finally:
@@ -320,6 +321,27 @@ def test_real_f3a_flight_replayed(tmp_path):
     assert link.stats.packets == len(recs) and link.stats.lost == 0
     assert any(isinstance(e, Established) for e in events)
     assert_same_as_offline(events, record, runway=strip, vso=8.0)
+
+
+def test_a_real_tlog_played_at_1x_and_30x_gives_the_same_verdicts(tmp_path):
+    """The last 14 s of the real F3A approach, played at its own pace and 30 times faster: on
+    the vehicle's clock both are the flight as flown (at 30x the receive times would make every
+    position a 450-m/s spike), and each equals `specmon check` of its recording."""
+    strip = runway_from_file(os.path.join(ROOT, "flights", "f3a_strip.toml"))
+    recs = tlog_packets(F3A_TLOG, 603.0, 617.0)
+    got = {}
+    for speed in (1, 30):
+        folder = tmp_path / f"{speed}x"
+        folder.mkdir()
+        events, link, record, _ = drive(timed(recs, speed), folder, runway=strip, vso=8.0, pace_s=0.0)
+        assert link.stats.packets == len(recs) and link.stats.lost == 0
+        got[speed] = assert_same_as_offline(events, record, runway=strip, vso=8.0)
+        trace = mavlink_log.read(str(record))[0]
+        span = trace.t[-1] - trace.t[0]
+        assert span == pytest.approx(recs[-1][0] - recs[0][0], abs=0.5)  # the flight's own 14 s
+        assert completed(events).counters["spike"] == 0
+    assert [(v.id, v.status, v.robustness) for v in got[1][:6]] == \
+        [(v.id, v.status, v.robustness) for v in got[30][:6]]
 
 
 def test_cli_live_session_with_alert(tmp_path, capsys):

@@ -391,7 +391,9 @@ def check_compiled_equals_reference(trace, setup, psi: bool):
         a, b = compiled.update(dict(row)), reference.update(dict(row))
         assert a.ids == b.ids and a.undecidable == b.undecidable
         assert all(same(p, q) for p, q in zip(a.bounds, b.bounds)), (i, a.bounds, b.bounds)
-        assert a.changes == b.changes, i
+        assert len(a.changes) == len(b.changes), i
+        for p, q in zip(a.changes, b.changes):  # NaN (an unknown x or margin) compares equal here
+            assert all(same(getattr(p, f), getattr(q, f)) for f in p.__dataclass_fields__), (i, p, q)
         if gap_after[i]:
             compiled.mark_gap(reasons[i])
             reference.mark_gap(reasons[i])
