@@ -15,10 +15,16 @@ arrives to a ``.tlog`` and turned into samples for :class:`specmon.live.LiveSess
   after a stall keeps its samples where they were flown.  The recording keeps the receive
   times; the tlog reader puts the recording on the same vehicle clock, so ``specmon check`` of
   it sees what the live monitor saw.
-* Faults: bytes that do not decode (garbage, CRC errors) come back from pymavlink as
-  BAD_DATA and are counted and skipped; sequence numbers give lost, duplicated and
-  reordered packets and a sender that restarted (counted; the samples go on in arrival
-  order, as the recording holds them).
+* Faults: bytes that do not make a packet (garbage, truncated packets, CRC errors) are
+  counted and skipped; packets of message ids the dialect does not know (their CRC cannot be
+  checked) are counted, not recorded; sequence numbers give lost,
+  duplicated and reordered packets and a sender that restarted (counted; the samples go on
+  in arrival order, as the recording holds them).
+* Framing (:class:`PacketFramer`): every packet is checked (whole, CRC good) before it is
+  taken, and bytes that are not a packet are skipped one at a time, so junk never swallows
+  the valid packets after it; over UDP a datagram is a frame of its own, so a truncated or
+  junk datagram costs only its own bytes (pymavlink's parser carries them over into the
+  next datagram and takes declared lengths on trust).
 * Samples: GLOBAL_POSITION_INT as :mod:`specmon.adapters.mavlink_log` reads it (lat/lon 1e-7°, alt
   mm MSL, NED velocity -> ground speed, track, climb), GPS_RAW_INT (3D fix) for a system
   that sends no GLOBAL_POSITION_INT; the latest ATTITUDE and VFR_HUD airspeed go with it.
@@ -73,6 +79,96 @@ def connection_device(text: str) -> tuple[str, dict]:
                      "serial:DEVICE[:BAUD] or a device path", text)
 
 
+class PacketFramer:
+    """MAVLink packets out of bytes as they arrive, checked one by one.
+
+    At each packet marker (0xFD, 0xFE) a whole packet of the length its header declares is
+    decoded with its CRC (pymavlink's ``decode``); bytes that are not such a packet (a
+    truncated packet, junk, a bad CRC) are skipped one at a time, so a junk header cannot
+    swallow the packets after it (pymavlink's stream parser takes the declared length on
+    trust).  A packet of an id the dialect lacks cannot be checked: it is taken only where a
+    checked packet follows it, or at the end of a datagram.  ``feed`` keeps an incomplete
+    packet for the next bytes (a serial or TCP stream); ``end`` closes a frame (a UDP
+    datagram): what is left is junk.  ``junk`` counts the bytes skipped."""
+
+    def __init__(self, dialect: str = "ardupilotmega"):
+        import importlib
+
+        self._decoder = importlib.import_module(f"pymavlink.dialects.v20.{dialect}").MAVLink(None)
+        self._buf = bytearray()
+        self.junk = 0
+
+    def feed(self, data: bytes) -> list:
+        self._buf += data
+        return self._take(final=False)
+
+    def end(self) -> list:
+        """The end of a frame: every packet in it, the rest counted as junk."""
+        out = self._take(final=True)
+        self.junk += len(self._buf)
+        self._buf.clear()
+        return out
+
+    def _take(self, final: bool) -> list:
+        buf, out, i = self._buf, [], 0
+        n = len(buf)
+        while i < n:
+            if buf[i] not in (0xFD, 0xFE):
+                i += 1
+                self.junk += 1
+                continue
+            length = _declared_length(buf, i)
+            if length is None or i + length > n:
+                if final:  # cannot be whole: a truncated packet
+                    i += 1
+                    self.junk += 1
+                    continue
+                break  # wait for the rest
+            msg = self._decode(buf, i, length)
+            if msg is not None and msg.get_type().startswith("UNKNOWN_"):
+                nxt = i + length
+                if nxt < n or not final:
+                    after_len = _declared_length(buf, nxt) if nxt < n else None
+                    if after_len is None or nxt + after_len > n:
+                        if not final:
+                            break  # the next packet will say whether this one is real
+                        msg = None
+                    else:
+                        after = self._decode(buf, nxt, after_len)
+                        if after is None or after.get_type().startswith("UNKNOWN_"):
+                            msg = None  # nothing vouches for the length it declares
+            if msg is None:
+                i += 1
+                self.junk += 1
+                continue
+            out.append(msg)
+            i += length
+        del buf[:i]
+        return out
+
+    def _decode(self, buf: bytearray, i: int, length: int):
+        try:
+            return self._decoder.decode(bytearray(buf[i:i + length]))
+        except Exception:  # pymavlink's MAVError: a bad CRC or length, an unpackable header
+            return None
+
+
+def _declared_length(buf, i: int) -> int | None:
+    """The length of the packet whose header starts at ``i``, or None if the header is cut."""
+    if buf[i] == 0xFE:
+        return 8 + buf[i + 1] if i + 1 < len(buf) else None
+    if i + 2 >= len(buf):
+        return None
+    return 12 + buf[i + 1] + (13 if buf[i + 2] & 0x01 else 0)
+
+
+def parse_datagram(data: bytes, dialect: str = "ardupilotmega") -> tuple[list, int]:
+    """Every MAVLink packet of one datagram, parsed on its own, and the bytes that are not."""
+    framer = PacketFramer(dialect)
+    messages = framer.feed(data) + framer.end()
+    return messages, framer.junk
+
+
 class TlogRecorder:
     """Packets to a .tlog as they arrive; flushed (and fsync'ed) at least every second."""
 
@@ -120,6 +216,9 @@ class LinkStats:
     reordered: int = 0
     restarts: int = 0
     positions: int = 0
+    unknown: int = 0  # packets of message ids the dialect does not know (not recorded)
+    datagrams: int = 0  # UDP datagrams received
+    junk_datagrams: int = 0  # UDP datagrams with bytes that are not whole packets
     link_errors: int = 0  # the link failed and was opened again
     reopened: int = 0
     last_error: str = ""
@@ -246,6 +345,8 @@ class MavlinkLink:
         self.systems: dict[int, SystemState] = {}
         self._seq: dict[tuple[int, int], _SeqState] = {}
         self._clients = 0
+        self._framer = PacketFramer(dialect)
+        self._received: deque = deque()
 
     def _open(self):
         from pymavlink import mavutil
@@ -277,6 +378,33 @@ class MavlinkLink:
             self.conn.close()
         except Exception:  # closing a dead socket or port must not hide the session's result
             pass
+
+    @property
+    def _udp(self) -> bool:
+        from pymavlink import mavutil
+
+        return isinstance(self.conn, mavutil.mavudp)
+
+    def _next_message(self, conn):
+        """The next packet off the link, None when idle.  Over UDP each datagram is a frame of
+        its own; a stream (serial, TCP) is framed as its bytes come (:class:`PacketFramer`)."""
+        while not self._received:
+            udp = self._udp
+            with _logs.quiet():  # pymavlink prints on TCP reconnects
+                data = conn.recv() if udp else conn.recv(4096)
+            if not data:
+                return None
+            junk = self._framer.junk
+            self._received.extend(self._framer.feed(bytes(data)))
+            if udp:
+                self.stats.datagrams += 1
+                self._received.extend(self._framer.end())
+            if self._framer.junk > junk:  # a truncated packet, junk, a bad CRC: skipped, counted
+                self.stats.bad_data += 1
+                self.stats.bad_bytes += self._framer.junk - junk
+                if udp:
+                    self.stats.junk_datagrams += 1
+        return self._received.popleft()
 
     def _sequence(self, msg, buf: bytes) -> str:
         """'new' | 'duplicate' | 'reordered' | 'restart', from the packet's sequence number."""
@@ -333,7 +461,7 @@ class MavlinkLink:
                     continue
             conn = self.conn
             try:
-                msg = conn.recv_msg()
+                msg = self._next_message(conn)
             except (OSError, ValueError) as exc:  # a dead serial port or socket
                 self._lost(exc)
                 continue
@@ -350,6 +478,9 @@ class MavlinkLink:
             if msg.get_type() == "BAD_DATA":
                 self.stats.bad_data += 1
                 self.stats.bad_bytes += len(getattr(msg, "data", b"") or b"")
+                continue
+            if msg.get_type().startswith("UNKNOWN_"):  # an id the dialect lacks: no CRC to check
+                self.stats.unknown += 1
                 continue
             buf = bytes(msg.get_msgbuf())
             clients = len(getattr(conn, "clients", ()) or ())

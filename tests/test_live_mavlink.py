@@ -17,7 +17,7 @@ from specmon.live import Completed, Established, LiveConfig, LiveSession, Stale,
 from specmon.runways import RunwayDatabase, runway_from_file
 from specmon.spec import load_spec
 
-from live_senders import MavlinkSender, free_port, synthetic_approach, timed, tlog_packets
+from live_senders import MavlinkSender, _mav, _packed, free_port, synthetic_approach, timed, tlog_packets
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -311,6 +311,64 @@ def test_garbage_bytes_counted_and_skipped(tmp_path):
     assert link.stats.bad_data > 0
     online = assert_same_as_offline(events, record)
     assert online[0].status == "satisfied"
+
+
+@pytest.mark.parametrize("junk", ["truncated packet", "junk starting 0xFD", "bad CRC"])
+def test_a_junk_datagram_costs_only_itself(tmp_path, junk):
+    """600 positions, each its own UDP datagram, and after every tenth a bad datagram: every
+    position is recorded, nothing else is.  (One pymavlink parser fed the same datagrams, as its
+    UDP connection does, carries the bad bytes into the next ones: it keeps 533 of the 600 after
+    truncated packets, 375 after junk starting 0xFD, all 600 after bad CRCs.)"""
+    import socket
+
+    from pymavlink import mavutil
+
+    _, m = _mav()
+    rnd = random.Random(11)
+    good = []
+    for i in range(600):
+        good.append(_packed(m, m.global_position_int_encode(100_000 + 200 * i, 422_000_000 + 50 * i, -837_000_000,
+                                                            250_000, 10_000, 1000, 0, 0, 0)))
+    schedule = []
+    for i, p in enumerate(good):
+        schedule.append(p)
+        if i % 10 == 9:
+            if junk == "truncated packet":
+                bad = good[(i + 5) % 600][:17]
+            elif junk == "junk starting 0xFD":
+                bad = b"\xfd" + bytes(rnd.randrange(256) for _ in range(rnd.randrange(10, 60)))
+            else:
+                bad = bytearray(good[(i + 5) % 600])
+                bad[14] ^= 0x40
+                bad = bytes(bad)
+            schedule.append(("raw", bad))
+    port = free_port(socket.SOCK_DGRAM)
+    record = tmp_path / "junk.tlog"
+    sender = MavlinkSender(port, schedule, pace_s=0.002)
+    link = MavlinkLink(f"udp:127.0.0.1:{port}", record=record)
+    sender.start()
+    idle = None
+    try:
+        for item in link.messages(timeout=0.05):
+            if item is None and sender.done.is_set():
+                idle = idle or time.monotonic()
+                if time.monotonic() - idle > 0.3:
+                    break
+    finally:
+        sender.stop()
+        link.close()
+    assert link.stats.datagrams == 660
+    assert link.stats.by_type == {"GLOBAL_POSITION_INT": 600} and link.stats.lost == 0
+    # the 60 bad ones counted: as junk, or (random bytes that happen to form a whole packet of an
+    # id the dialect lacks, whose CRC cannot be checked) as unknown -- never recorded
+    assert link.stats.junk_datagrams + link.stats.unknown == 60
+    conn = mavutil.mavlink_connection(str(record))
+    kinds = []
+    while (msg := conn.recv_match()) is not None:
+        kinds.append(msg.get_type())
+    conn.close()
+    assert kinds == ["GLOBAL_POSITION_INT"] * 600  # every valid packet recorded, nothing else
+    assert len(mavlink_log.read(str(record))[0]) == 600
 
 
 def test_real_f3a_flight_replayed(tmp_path):
