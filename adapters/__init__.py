@@ -45,7 +45,7 @@ from typing import Callable
 from specmon.errors import InputError
 from specmon.trace import Trace
 
-from . import dataflash, fr24, generic, mavlink_log, native, opensky, readsb, ulog
+from . import dataflash, fr24, generic, mavlink_log, native, opensky, readsb, sbs, ulog
 from ._common import GZIP_MAGIC
 
 HEAD_BYTES = 65536
@@ -122,6 +122,7 @@ register("tlog", mavlink_log.sniff, mavlink_log.read, "MAVLink telemetry log (.t
 register("bin", dataflash.sniff_bin, dataflash.read_bin, "ArduPilot DataFlash binary log (.bin)", "0xA3 0x95 header and an FMT record")
 register("log", dataflash.sniff_log, dataflash.read_log, "ArduPilot DataFlash text log (.log)", "a first line 'FMT, 128, 89, FMT, ...'")
 register("ulg", ulog.sniff, ulog.read, "PX4 ULog (.ulg)", "'ULog' magic header")
+register("sbs", sbs.sniff, sbs.read, sbs.DESCRIPTION, sbs.TELLTALE)
 
 
 # --- detection ---------------------------------------------------------------------------------

@@ -563,3 +563,68 @@ class MavlinkLink:
             self.conn.mav.statustext_send(severity, data)
         except OSError:  # no peer yet (udpin before the first packet): nothing to tell
             pass
+
+
+class MavlinkSource:
+    """A MAVLink link as a source of the live loop (:class:`specmon.live_run.SampleSource`):
+    positions per system (key ``"sysid N"``) on the vehicle's clock, the recording read back
+    by the tlog reader for each system on its own."""
+
+    alt_datum = "msl"  # GLOBAL_POSITION_INT / GPS_RAW_INT altitudes are MSL
+    judge_recording_at_end = True
+
+    def __init__(self, connection: str, record: str | Path | None = None, dialect: str = "ardupilotmega",
+                 sysid: int | None = None):
+        self.link = MavlinkLink(connection, record=record, dialect=dialect)
+        self.name = self.link.device
+        self.recording = Path(record) if record else None
+        self.dialect, self.sysid = dialect, sysid
+
+    def arrivals(self, timeout: float):
+        from specmon.live_run import Arrival
+
+        for item in self.link.samples(timeout):
+            if isinstance(item, tuple):
+                sid, sample = item
+                if self.sysid is None or sid == self.sysid:
+                    yield Arrival(f"sysid {sid}", sample, {"sysid": sid, **self.link.systems[sid].heartbeat})
+                    continue
+            yield None  # idle, or a packet that is not a position: time for the loop's checks
+
+    def now(self) -> float:
+        return self.link.now()
+
+    def recorded_trace(self, key: str):
+        from . import mavlink_log
+
+        if self.recording is None:
+            raise InputError("the stream is not recorded (--no-record)", self.name)
+        self.link.recorder.flush()
+        return mavlink_log.read(self.recording, sysid=int(key.split()[-1]), dialect=self.dialect)[0]
+
+    def recorded_traces(self) -> list:
+        from . import mavlink_log
+
+        if self.recording is None or not self.link.stats.positions:
+            return []
+        self.link.recorder.flush()
+        traces = mavlink_log.read(self.recording, dialect=self.dialect)
+        return [t for t in traces if self.sysid is None or t.aircraft.get("sysid") == self.sysid]
+
+    def alert(self, text: str) -> None:
+        self.link.send_statustext(text)
+
+    def status(self) -> str:
+        st = self.link.stats
+        return f"{st.packets} packets, {st.bad_data} malformed, {st.lost} lost"
+
+    def summary(self) -> str:
+        st = self.link.stats
+        udp = f" ({st.datagrams} datagrams, {st.junk_datagrams} with junk)" if st.datagrams else ""
+        return (f"link: {st.packets} packets ({st.positions} positions){udp}, {st.bad_data} malformed skipped "
+                f"({st.bad_bytes} bytes), {st.unknown} of unknown message ids, {st.lost} lost, {st.duplicates} "
+                f"duplicated, {st.reordered} reordered, {st.restarts} sender restarts"
+                + (f"; recorded to {self.recording}" if self.recording else ""))
+
+    def close(self) -> None:
+        self.link.close()

@@ -129,8 +129,20 @@ def read(path, sysid: int | None = None, dialect: str = "ardupilotmega", **_opti
             raise InputError(f"no positions from system {sysid} in the log; systems with positions: "
                              f"{', '.join(map(str, systems))}", source, "--sysid")
         systems = [sysid]
-    return [_trace_for(sid, rows, heartbeats.get(sid, {}), index, quality, source, dialect, systems, clocks[sid])
-            for sid in systems]
+    # each system on its own: one whose positions are all impossible does not hide the others
+    traces, failed = [], []
+    for sid in systems:
+        try:
+            traces.append(_trace_for(sid, rows, heartbeats.get(sid, {}), index, quality, source, dialect, systems,
+                                     clocks[sid]))
+        except InputError as exc:
+            failed.append(exc)
+    if not traces:
+        raise failed[0]
+    for exc in failed:
+        for tr in traces:
+            tr.quality.append(Finding("system", f"not read: {exc.problem}", severity="warning"))
+    return traces
 
 
 # --- a damaged log -----------------------------------------------------------------------------

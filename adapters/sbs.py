@@ -25,7 +25,7 @@ import calendar
 import math
 import socket
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Iterator
 from urllib.parse import urlparse
 
@@ -60,6 +60,9 @@ class SbsMessage:
     emergency: bool | None = None
     spi: bool | None = None
     onground: bool | None = None
+    # POSIX s of the logged date/time (the receiver's), when readable: it stands in for a missing
+    # generated time, and is not part of what the message says (equality ignores it)
+    logged: float | None = field(default=None, compare=False)
 
     @property
     def has_position(self) -> bool:
@@ -156,8 +159,16 @@ def parse_line(line: str) -> SbsMessage | None:
         groundspeed_kt=_num(fields[12], "ground speed"), track_deg=None if track is None else track % 360.0,
         lat=lat, lon=lon, vertical_rate_fpm=_num(fields[16], "vertical rate"), squawk=squawk,
         alert=parse_flag(fields[18]), emergency=parse_flag(fields[19]), spi=parse_flag(fields[20]),
-        onground=parse_flag(fields[21]),
+        onground=parse_flag(fields[21]), logged=_logged_time(fields[8], fields[9]),
     )
+
+
+def _logged_time(date: str, clock: str) -> float | None:
+    """The logged time, when it reads (it only stands in for a missing generated time)."""
+    try:
+        return parse_time(date, clock)
+    except SbsError:
+        return None
 
 
 def _fmt(v) -> str:
@@ -189,7 +200,7 @@ def format_msg(msg: SbsMessage, logged: float | None = None) -> str:
                 f"{tm.tm_hour:02d}:{tm.tm_min:02d}:{tm.tm_sec:02d}.{ms:03d}")
 
     gd, gt = stamp(msg.time)
-    ld, lt = stamp(logged if logged is not None else msg.time)
+    ld, lt = stamp(logged if logged is not None else msg.logged if msg.logged is not None else msg.time)
     fields = [
         "MSG", str(msg.transmission), "1", "1", msg.icao24.upper(), "1", gd, gt, ld, lt,
         msg.callsign or "", _fmt(msg.altitude_ft), _fmt(msg.groundspeed_kt),
@@ -360,10 +371,11 @@ class SampleAssembler:
         self.aircraft: dict[str, _Aircraft] = {}
 
     def add(self, msg: SbsMessage, now: float | None = None) -> tuple[str, dict, dict] | None:
-        """``(icao24, sample, aircraft info)`` when ``msg`` is a position, else None."""
+        """``(icao24, sample, aircraft info)`` when ``msg`` is a position, else None.  Its time is
+        the generated time, else the logged one, else ``now``."""
         from specmon import signals as S
 
-        t = msg.time if msg.time is not None else now
+        t = msg.time if msg.time is not None else msg.logged if msg.logged is not None else now
         if t is None:
             return None
         ac = self.aircraft.get(msg.icao24)
@@ -402,3 +414,213 @@ class SampleAssembler:
         for k in gone:
             del self.aircraft[k]
         return gone
+
+
+# --- recordings: the offline reader (`specmon check rec.sbs`) ----------------------------------------
+
+DESCRIPTION = "SBS-1 BaseStation messages (.sbs: what `specmon live sbs://…` records from a feed)"
+TELLTALE = "lines 'MSG,3,1,1,4CA2D6,1,…' of up to 22 comma-separated fields"
+FORMAT = "sbs"
+
+
+def sniff(head) -> bool:
+    """The first non-blank lines are SBS-1 messages, most of them well formed."""
+    text = getattr(head, "text", None)
+    if not text:
+        return False
+    lines = [ln for ln in text.splitlines()[:20] if ln.strip()][:8]
+    if not lines or lines[0].split(",", 1)[0] not in MESSAGE_TYPES:
+        return False
+    good = 0
+    for ln in lines[:-1] or lines:  # the last of a 64-KiB head may be cut
+        try:
+            parse_line(ln)
+            good += 1
+        except SbsError:
+            pass
+    return good * 2 >= len(lines[:-1] or lines)
+
+
+def traces_from_lines(numbered, source: str) -> list:
+    """One Trace per aircraft from ``(line number, text)`` pairs of an SBS-1 recording, the
+    samples assembled as the live session assembles them (:class:`SampleAssembler`: the same
+    messages in the same order give the same samples); malformed lines are counted."""
+    import pandas as pd
+
+    from specmon import signals as S
+    from specmon.trace import Finding, Trace
+
+    asm = SampleAssembler(forget_after_s=math.inf)
+    rows: dict[str, list[dict]] = {}
+    info: dict[str, dict] = {}
+    malformed: list[int] = []
+    for number, line in numbered:
+        if not line.strip():
+            continue
+        try:
+            msg = parse_line(line)
+        except SbsError:
+            malformed.append(number)
+            continue
+        if msg is None:
+            continue
+        got = asm.add(msg)
+        if got is None:
+            continue
+        key, sample, ac = got
+        sample[S.LINE] = number
+        rows.setdefault(key, []).append(sample)
+        info[key] = {k: v for k, v in ac.items() if v} | {k: v for k, v in info.get(key, {}).items() if v}
+    quality = []
+    if malformed:
+        shown = ", ".join(str(n) for n in malformed[:6]) + (" …" if len(malformed) > 6 else "")
+        quality.append(Finding("malformed", f"{len(malformed)} malformed SBS lines skipped (lines {shown})",
+                               severity="warning"))
+    traces = []
+    for key, samples in rows.items():
+        d = pd.DataFrame(samples)
+        traces.append(Trace(d, source=source, format=FORMAT, aircraft=dict(info.get(key, {"icao24": key})),
+                            alt_datum="pressure", quality=list(quality),
+                            meta={"time_basis": "POSIX s (SBS generated date/time, UTC)"}))
+    return traces
+
+
+def read(path, **_options) -> list:
+    """One Trace per aircraft of an SBS-1 recording."""
+    source = str(path)
+    try:
+        with open(source, encoding="ascii", errors="replace") as fh:
+            traces = traces_from_lines(enumerate((ln.rstrip("\r\n") for ln in fh), 1), source)
+    except OSError as exc:
+        raise InputError(f"cannot read the file: {exc.strerror or exc}", source) from None
+    if not traces:
+        raise InputError("no SBS-1 position messages (MSG,2 or MSG,3 with a time) in the file", source)
+    return traces
+
+
+# --- the live source -----------------------------------------------------------------------------------
+
+class SbsSource:
+    """An SBS-1 feed as a source of the live loop (:class:`specmon.live_run.SampleSource`):
+    one key per aircraft (its icao24), every line recorded as it arrives, and where each
+    aircraft's lines are in the recording, so that its report is the offline reader's on them."""
+
+    alt_datum = "pressure"  # SBS altitudes are barometric, on 1013.25 hPa
+    judge_recording_at_end = False
+    FORGET_EVERY = 200  # messages between forgetting aircraft no longer heard
+
+    def __init__(self, url: str, record: str | None = None, forget_after_s: float = 120.0,
+                 reconnect_delay: float = 1.0):
+        from array import array
+
+        self.feed = SbsFeed(url, reconnect_delay=reconnect_delay)
+        self.name = url
+        self.assembler = SampleAssembler(forget_after_s=forget_after_s)
+        self.recording = record
+        self._rec = None
+        self._pos = self._line = 0
+        self._where: dict[str, array] = {}  # icao24 -> (byte offset, line number) of its lines
+        self._array = array
+        if record:
+            try:
+                self._rec = open(record, "ab")
+            except OSError as exc:
+                raise InputError(f"cannot write the recording: {exc.strerror or exc}", record) from None
+            self._pos = self._rec.tell()
+            if self._pos:  # appending: the line numbers go on from the lines already there
+                with open(record, "rb") as fh:
+                    self._line = sum(1 for _ in fh)
+        self._last_flush = time.monotonic()
+        self._clock, self._clock_wall = -math.inf, time.monotonic()
+
+    def arrivals(self, timeout: float):
+        from specmon.live_run import Arrival
+
+        stats = self.feed.stats
+        for item in self.feed.lines(timeout=timeout):
+            if self._rec is not None and time.monotonic() - self._last_flush >= 1.0:
+                self._rec.flush()
+                self._last_flush = time.monotonic()
+            if item is None:
+                yield None
+                continue
+            at = self._record(item[1])
+            try:
+                msg = parse_line(item[1])
+            except SbsError:
+                stats.malformed += 1
+                continue
+            if msg is None:
+                if item[1].strip():
+                    stats.other += 1
+                continue
+            stats.messages += 1
+            if at is not None:
+                self._where.setdefault(msg.icao24, self._array("q")).extend(at)
+            if stats.messages % self.FORGET_EVERY == 0:
+                # not heard for longer than the session keeps an aircraft (forget_after_s is at least
+                # twice its vanish time): its approach, if any, has been judged; memory stays bounded
+                for gone in self.assembler.forget(self._clock):
+                    self._where.pop(gone, None)
+            got = self.assembler.add(msg)
+            if got is None:
+                continue
+            key, sample, info = got
+            self._clock, self._clock_wall = max(self._clock, sample["time"]), time.monotonic()
+            yield Arrival(key, sample, info)
+
+    def _record(self, line: str) -> tuple[int, int] | None:
+        """Append the line as received; its (byte offset, line number) in the recording."""
+        if self._rec is None:
+            return None
+        data = line.encode("ascii", errors="replace") + b"\n"
+        at = (self._pos, self._line + 1)
+        self._rec.write(data)
+        self._pos += len(data)
+        self._line += 1
+        return at
+
+    def now(self) -> float:
+        """The feed's clock: the latest sample time, plus the wall time since it arrived."""
+        if not math.isfinite(self._clock):
+            return -math.inf
+        return self._clock + (time.monotonic() - self._clock_wall)
+
+    def recorded_trace(self, key: str):
+        if self._rec is None:
+            raise InputError("the feed is not recorded (--no-record)", self.name)
+        self._rec.flush()
+        where = self._where.get(key)
+        numbered = []
+        if where is not None:
+            with open(self.recording, "rb") as fh:
+                for k in range(0, len(where), 2):
+                    fh.seek(where[k])
+                    numbered.append((int(where[k + 1]), fh.readline().decode("ascii", "replace").rstrip("\n")))
+        traces = [t for t in traces_from_lines(numbered, str(self.recording)) if t.aircraft.get("icao24") == key]
+        if not traces:
+            raise InputError(f"no positions of {key} in the recording", str(self.recording))
+        return traces[0]
+
+    def recorded_traces(self) -> list:
+        if self._rec is None:
+            return []
+        self._rec.flush()
+        return read(self.recording)
+
+    def alert(self, text: str) -> None:
+        """An SBS feed is read-only: nothing to tell."""
+
+    def status(self) -> str:
+        st = self.feed.stats
+        return f"{st.messages} messages, {st.malformed} malformed"
+
+    def summary(self) -> str:
+        st = self.feed.stats
+        return (f"feed: {st.lines} lines, {st.messages} messages, {st.malformed} malformed skipped, "
+                f"{st.reconnects} reconnects" + (f"; recorded to {self.recording}" if self.recording else ""))
+
+    def close(self) -> None:
+        self.feed.close()
+        if self._rec is not None:
+            self._rec.close()

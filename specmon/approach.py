@@ -38,6 +38,10 @@ MIN_RUNWAY_WIDTH_M = 45.0  # the on-runway test's half-width, at least (the data
 UNKNOWN_LENGTH_M = 3000.0  # a runway of unknown length, for the on-runway test
 GO_AROUND_CLIMB_M = 150.0  # climbing this far above the lowest point: the approach was abandoned
 MIN_WINDOW_SAMPLES = 3  # a final-approach window of fewer samples is not judged
+# how far past an approach's last aligned sample its outcome and touchdown datum look: on-ground
+# samples up to this many rows later, stale on-ground altitudes up to this many seconds later
+DATUM_ROWS_AFTER = 30
+STALE_AFTER_S = 120.0
 GO_AROUND_END = "go-around (lowest point; h ≤ h_f never reached)"  # how such a window ends
 MERGE_GAP_S = 30.0  # aligned runs closer than this are one approach
 SEARCH_RADIUS_M = 30_000.0
@@ -251,7 +255,7 @@ def _outcome(trace: Trace, seg: Segment) -> str:
     stale = trace.meta.get("stale_rows")
     if not landed and stale is not None and len(stale) and S.ONGROUND in stale.columns:
         t_end = trace.t[seg.stop]
-        late = stale[(stale[S.TIME] > trace.t[seg.start]) & (stale[S.TIME] <= t_end + 120.0)]
+        late = stale[(stale[S.TIME] > trace.t[seg.start]) & (stale[S.TIME] <= t_end + STALE_AFTER_S)]
         landed = int((late[S.ONGROUND].astype(float) > 0.5).sum()) >= 3 and seg.stop >= len(d) - 1
     after = alt[seg.stop + 1:]
     seg_alt = alt[part]
@@ -281,7 +285,7 @@ def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None) -> 
     ground_flag = d[S.ONGROUND].to_numpy(dtype=float) > 0.5 if S.ONGROUND in d else np.zeros(len(d), bool)
     idx = np.arange(len(d))
     on_runway = (x < -100.0) & (x > -length) & (np.abs(y) < width) & np.isfinite(alt) \
-        & (idx >= seg.start) & (idx <= seg.stop + 30)
+        & (idx >= seg.start) & (idx <= seg.stop + DATUM_ROWS_AFTER)
     cand = on_runway & ground_flag
     if cand.sum() >= 3:
         lowest = np.nanmin(alt[cand])
@@ -297,7 +301,7 @@ def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None) -> 
     stale = trace.meta.get("stale_rows")
     if stale is not None and len(stale) and S.ONGROUND in stale.columns:
         t_end = trace.t[seg.stop]
-        st = stale[(stale[S.TIME] >= trace.t[seg.start]) & (stale[S.TIME] <= t_end + 120.0)
+        st = stale[(stale[S.TIME] >= trace.t[seg.start]) & (stale[S.TIME] <= t_end + STALE_AFTER_S)
                    & (stale[S.ONGROUND].astype(float) > 0.5) & stale[S.ALT].notna()]
         if len(st) >= 3:
             st_alt = st[S.ALT].to_numpy(float)
@@ -310,7 +314,8 @@ def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None) -> 
             return Datum("touchdown", off, unc, f"{len(st_alt)} on-ground altitudes reported after the position "
                          f"froze, against the runway's mean elevation ({elev:.1f} m)")
     # the transition to the ground: the last airborne fix and the first on-ground one
-    ground_idx = np.flatnonzero(ground_flag & (idx >= seg.start) & (idx <= seg.stop + 30) & (x < 200.0))
+    ground_idx = np.flatnonzero(ground_flag & (idx >= seg.start) & (idx <= seg.stop + DATUM_ROWS_AFTER)
+                                & (x < 200.0))
     if len(ground_idx):
         g = ground_idx[0]
         air = np.flatnonzero(np.isfinite(alt[:g]) & ~ground_flag[:g])

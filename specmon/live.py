@@ -80,25 +80,34 @@ class LiveConfig:
     after_s: float = 60.0  # samples kept after h ≤ h_f (touchdown, roll-out: the datum)
     max_samples: int = 20_000  # per aircraft; beyond, the approach is closed (memory bound)
 
+
+
+@dataclass(frozen=True)
+class Basis:
+    """How an approach's heights are judged: the datum, the gate and end it allows (by
+    height, or by distance when heights are unknown), and what is unavailable, as offline."""
+
+    datum: Datum
+    gate: WindowGate
+    unavailable: dict
+
+    @classmethod
+    def of(cls, config: LiveConfig, datum: Datum) -> "Basis":
+        known = approach.usable(datum)
+        unavailable = dict(config.unavailable)
+        if not known:
+            unavailable.setdefault(S.H, approach.height_unknown(datum))
+        gate = WindowGate.of(config.values, config.gate_height_m, config.from_x_m, heights_known=known)
+        return cls(datum, gate, unavailable)
+
     @property
     def heights_known(self) -> bool:
-        """A usable datum: heights above the threshold are judged, the window gated by height."""
-        return approach.usable(self.datum)
+        return self.gate.heights_known
 
     @property
-    def h_uncertainty_m(self) -> float:
+    def h_uncertainty(self) -> float:
         """± m of h from the datum, widening h's margins as offline does."""
         return self.datum.uncertainty_m if self.heights_known else 0.0
-
-    def gate(self) -> WindowGate:
-        return WindowGate.of(self.values, self.gate_height_m, self.from_x_m, heights_known=self.heights_known)
-
-    def unknown_signals(self) -> dict[str, str]:
-        """``unavailable``, with h when the datum cannot give heights (as the offline checker)."""
-        out = dict(self.unavailable)
-        if not self.heights_known:
-            out.setdefault(S.H, approach.height_unknown(self.datum))
-        return out
 
 
 # --- events --------------------------------------------------------------------------------
@@ -113,6 +122,18 @@ class Established(Event):
     runway: Runway
     x: float
     h: float
+    basis: "Basis | None" = None  # the datum its heights are judged on (None: as configured)
+
+    @property
+    def heights(self) -> str:
+        """How this approach's heights are judged, for the screen."""
+        b = self.basis
+        if b is None or b.datum.method == "msl":
+            return ""
+        if not b.heights_known:
+            return (f"heights unknown ({b.unavailable.get('h', b.datum.detail)}): Φ5 and Φ undecided, the window "
+                    f"gated by distance ({b.gate.text})")
+        return f"heights on the datum {b.datum.method} {b.datum.offset_m:+.1f} m ± {b.datum.uncertainty_m:.1f} m"
 
 
 @dataclass
@@ -207,6 +228,7 @@ class Candidate:
     runway: Runway
     monitor: Any
     alignment: Alignment
+    basis: Basis
     states: dict = field(default_factory=dict)
     window: WindowSpan = field(default_factory=WindowSpan)
     early: list = field(default_factory=list)  # verdict changes held until the window may be judged
@@ -216,6 +238,7 @@ class Candidate:
     min_h: float = math.inf
     done: bool = False  # h ≤ h_f reached: the window has ended
     last_aligned_t: float = -math.inf
+    rows_after: int = 0  # after h ≤ h_f: samples since the last aligned one
     segment_end_t: float | None = None  # no aligned sample for MERGE_GAP_S: the approach is over
     # What the offline window will hold is known only later: it ends at the last sample
     # aligned with the runway (a track that stops or turns away) or, after a go-around, at
@@ -311,8 +334,8 @@ class LiveSession:
         self.tracks: dict[str, AircraftTrack] = {}
         self.clock = -math.inf  # the latest sample time seen (feed time)
         self.counters = {"samples": 0, "established": 0, "completed": 0, "vanished": 0}
-        self.gate = config.gate()
-        self._unavailable = config.unknown_signals()
+        self.basis = Basis.of(config, config.datum)  # lent datums may give a later approach a better one
+        self._lenders: list = []  # DatumSample of judged approaches (specmon.fleet), for lend()
         self._alignments: dict[str, Alignment] = {}
         self._runways: list[Runway] = []
         self._use_runways([config.runway] if config.runway is not None else list(config.runways))
@@ -321,16 +344,34 @@ class LiveSession:
             self._centre = (float(np.mean([r.lat for r in self._runways])),
                             float(np.mean([r.lon for r in self._runways])))
 
-    def _new_monitor(self):
+    def _new_monitor(self, basis: Basis):
         cfg = self.config
-        psi_key = None if self.gate.heights_known else PSI
-        if cfg.h_uncertainty_m or psi_key:
-            return self.monitor_factory(cfg.spec, dict(cfg.values), dict(self._unavailable), cfg.h_uncertainty_m,
+        psi_key = None if basis.heights_known else PSI
+        if basis.h_uncertainty or psi_key:
+            return self.monitor_factory(cfg.spec, dict(cfg.values), dict(basis.unavailable), basis.h_uncertainty,
                                         psi_key)
-        return self.monitor_factory(cfg.spec, dict(cfg.values), dict(self._unavailable))
+        return self.monitor_factory(cfg.spec, dict(cfg.values), dict(basis.unavailable))
 
-    def _candidate(self, rw: Runway) -> Candidate:
-        return Candidate(rw, self._new_monitor(), self._alignments[rw.name])
+    def _candidate(self, rw: Runway, basis: Basis) -> Candidate:
+        return Candidate(rw, self._new_monitor(basis), self._alignments[rw.name], basis)
+
+    def lend(self, datums) -> None:
+        """Datums that judged approaches fixed (:func:`specmon.fleet.datum_samples`): where the
+        configured datum cannot give heights (pressure altitude, no QNH), an approach that
+        starts later near them in space and time borrows theirs, as a fleet run does."""
+        self._lenders.extend(datums)
+
+    def _basis_at(self, key: str, sample: dict) -> Basis:
+        """The basis of an approach starting with ``sample``: the configured datum when usable,
+        else one lent by approaches judged near it (specmon.fleet.lend_datum), else none."""
+        if self.basis.heights_known or not self._lenders:
+            return self.basis
+        from .fleet import DatumSample, lend_datum
+
+        wanting = DatumSample(key, float(sample[S.TIME]), float(sample[S.LAT]), float(sample[S.LON]),
+                              "unresolved", 0.0, math.inf)
+        lent = lend_datum(wanting, self._lenders)
+        return Basis.of(self.config, lent) if lent is not None else self.basis
 
     def _use_runways(self, runways: list[Runway]) -> None:
         self._runways = runways
@@ -444,20 +485,20 @@ class LiveSession:
             events.append(self._complete(tr, "memory bound reached", open_end=True))
         return events
 
-    def _frame(self, sample: dict, rw: Runway) -> tuple[float, float, float]:
-        datum = self.config.datum
+    def _frame(self, sample: dict, rw: Runway, basis: Basis) -> tuple[float, float, float]:
+        datum = basis.datum
         alt = _num(sample.get(S.ALT))
         x, y, h = frame.position(sample[S.LAT], sample[S.LON], alt + datum.offset_m, rw)
         if math.isnan(alt) and datum.resolved and _truthy(sample.get(S.ONGROUND)):
             h = ground_altitude(x, rw, datum) + datum.offset_m - rw.elevation_m  # on the runway, as offline
         return float(x), float(y), float(h)
 
-    def _aligned(self, sample: dict, rw: Runway) -> tuple[bool, float, float, float]:
+    def _aligned(self, sample: dict, rw: Runway, basis: Basis) -> tuple[bool, float, float, float]:
         """On final to ``rw`` before its threshold (the offline cone, heading and height)."""
         alignment = self._alignments[rw.name]
         if self._clearly_outside(sample, alignment):
             return False, math.nan, math.nan, math.nan
-        x, y, h = self._frame(sample, rw)
+        x, y, h = self._frame(sample, rw, basis)
         rel = alignment.relative(_num(sample.get(S.TRACK)))
         return bool(x > 0.0 and alignment.on_final(x, y, h, rel)), x, y, h
 
@@ -469,7 +510,7 @@ class LiveSession:
             rel = alignment.relative(trk)
             if not (alignment.heading_along(rel) or abs(rel) < approach.ON_RUNWAY_HEADING_DEG):
                 continue
-            x, y, h = self._frame(sample, rw)
+            x, y, h = self._frame(sample, rw, self.basis)
             if alignment.aligned(x, y, h, rel):
                 return True
         return False
@@ -482,11 +523,12 @@ class LiveSession:
             # cheap test first: 200 aircraft at 3 messages/s, most far from the airport
             if float(haversine_m(lat, lon, *self._centre)) > approach.MAX_APPROACH_X_M + 5000:
                 return None
-        found = self._gated(sample, exclude=set())
+        basis = self._basis_at(tr.key, sample)
+        found = self._gated(sample, exclude=set(), basis=basis)
         if not found:
             return None
         found.sort(key=lambda f: f[0])
-        tr.candidates = [self._candidate(rw) for _, rw, _, _ in found]
+        tr.candidates = [self._candidate(rw, basis) for _, rw, _, _ in found]
         tr.lead = tr.candidates[0]
         tr.phase = "established"
         tr.established_t = float(sample[S.TIME])
@@ -494,7 +536,7 @@ class LiveSession:
         tr.gap_marked = False
         self.counters["established"] += 1
         _, rw, x, h = found[0]
-        return Established(tr.key, float(sample[S.TIME]), rw, x, h)
+        return Established(tr.key, float(sample[S.TIME]), rw, x, h, basis)
 
     @staticmethod
     def _clearly_outside(sample: dict, alignment: Alignment) -> bool:
@@ -516,7 +558,7 @@ class LiveSession:
             return True
         return abs(y) > alignment.cone(x) + slack
 
-    def _gated(self, sample: dict, exclude) -> list[tuple[float, Runway, float, float]]:
+    def _gated(self, sample: dict, exclude, basis: Basis) -> list[tuple[float, Runway, float, float]]:
         """(|y|, runway, x, h) of each runway this sample is aligned with and past the gate of."""
         trk = _num(sample.get(S.TRACK))
         found = []
@@ -526,31 +568,32 @@ class LiveSession:
             alignment = self._alignments[rw.name]
             if not alignment.heading_along(alignment.relative(trk)):
                 continue  # the cheapest test first
-            ok, x, y, h = self._aligned(sample, rw)
-            if ok and self.gate.inside(x, h):
+            ok, x, y, h = self._aligned(sample, rw, basis)
+            if ok and basis.gate.inside(x, h):
                 found.append((abs(y), rw, x, h))
         return found
 
-    def frame_sample(self, sample: dict, rw: Runway) -> dict:
+    def frame_sample(self, sample: dict, rw: Runway, basis: Basis | None = None) -> dict:
         """The runway-frame sample the monitor sees, as :meth:`Trace.in_frame` computes it,
         with u for Φ1 by the airspeed basis (:mod:`specmon.airspeed`)."""
-        x, y, h = self._frame(sample, rw)
+        basis = basis or self.basis
+        x, y, h = self._frame(sample, rw, basis)
         if S.BODY_U in sample:  # the paper's u, v, w: body frame, where the attitude is known
             u, v, w = _num(sample[S.BODY_U]), _num(sample.get(S.BODY_V)), _num(sample.get(S.BODY_W))
         else:
             gs, trk = _num(sample.get(S.GROUNDSPEED)), _num(sample.get(S.TRACK))
             climb = _num(sample.get(S.VERTICAL_RATE))
             if math.isnan(climb) and _NEIGHBOURS in sample:  # as Trace.in_frame: the derivative of h
-                climb = self._climb(sample, h, rw)
+                climb = self._climb(sample, h, rw, basis)
             u, v, w = (float(a) for a in frame.ground_velocity(gs, trk, climb, rw))
             u = float(approach_u(u, _num(sample.get(S.AIRSPEED)), self.config.wind, rw))
         out = {k: val for k, val in sample.items() if (k not in GEODETIC or k == S.TIME) and k != _NEIGHBOURS}
         out.update({S.TIME: float(sample[S.TIME]), S.X: x, S.Y: y, S.H: h, S.U: u, S.V: v, S.W: w})
-        if not self.gate.heights_known:
-            out[PSI] = float(self.gate.psi(x))  # the window ends by distance, as offline
+        if not basis.heights_known:
+            out[PSI] = float(basis.gate.psi(x))  # the window ends by distance, as offline
         return out
 
-    def _climb(self, sample: dict, h: float, rw: Runway) -> float:
+    def _climb(self, sample: dict, h: float, rw: Runway, basis: Basis) -> float:
         """dh/dt at ``sample`` from its cleaned neighbours, as :func:`specmon.frame.derivative`
         computes it on the offline trace (central inside, one-sided at an end)."""
         before, after = sample[_NEIGHBOURS]
@@ -558,7 +601,7 @@ class LiveSession:
         if not rows:
             return math.nan
         t = [float(r[S.TIME]) for r in rows]
-        hs = [self._frame(r, rw)[2] for r in rows]
+        hs = [self._frame(r, rw, basis)[2] for r in rows]
         at = 1 if before is not None else 0  # the sample's place among its neighbours
         t.insert(at, float(sample[S.TIME]))
         hs.insert(at, h)
@@ -576,11 +619,12 @@ class LiveSession:
         tr.counters["fed"] += 1
         if len(tr.candidates) < len(self._runways) and t - tr.established_t < PARALLEL_GATE_S:
             # a parallel runway's gate may come a few samples later (its threshold is higher)
-            for _, rw, _, _ in self._gated(sample, exclude={c.runway.name for c in tr.candidates}):
-                tr.candidates.append(self._candidate(rw))
+            basis = tr.lead.basis
+            for _, rw, _, _ in self._gated(sample, exclude={c.runway.name for c in tr.candidates}, basis=basis):
+                tr.candidates.append(self._candidate(rw, basis))
         trk = _num(sample.get(S.TRACK))
         for c in tr.candidates:
-            fs = self.frame_sample(sample, c.runway)
+            fs = self.frame_sample(sample, c.runway, c.basis)
             prev_x = c.last_frame[0]
             self._track_y(c, fs)
             if c.done or c.segment_end_t is not None:
@@ -599,7 +643,7 @@ class LiveSession:
                 c.min_h = h
                 for e in c.pending:
                     e[2] = True
-            ended = bool(self.gate.at_end(x, h))
+            ended = bool(c.basis.gate.at_end(x, h))
             if ended:  # the window's end, aligned or not (as offline)
                 for e in c.pending:
                     e[1] = e[2] = True
@@ -617,7 +661,8 @@ class LiveSession:
         elif approach.climbed_away(h, lead.min_h) or h > approach.MAX_APPROACH_H_M:
             # climbing away well above the lowest point: a go-around, the window ends there
             events.append(self._complete(tr, "go-around", open_end=False))
-        elif lead.segment_end_t is not None and self._gated(sample, exclude=set()):
+        elif lead.segment_end_t is not None and self._gated(sample, exclude=set(),
+                                                            basis=self._basis_at(tr.key, sample)):
             # left the approach without climbing away (so far), and now on another one: the
             # first is judged up to its last aligned sample, as a track that stops there.
             # Until then it may still climb away (offline: anywhere in the rest of the track)
@@ -642,9 +687,9 @@ class LiveSession:
             if isinstance(item, str):
                 if c.window.samples:  # a gap before the window's first sample is not in it
                     c.monitor.mark_gap(item)
-            elif not self.gate.inside(item[S.X], item[S.H]):
+            elif not c.basis.gate.inside(item[S.X], item[S.H]):
                 if c.window.samples:
-                    c.monitor, c.window, c.states, c.early = self._new_monitor(), WindowSpan(), {}, []
+                    c.monitor, c.window, c.states, c.early = self._new_monitor(c.basis), WindowSpan(), {}, []
                     if c is tr.lead:
                         events.append(WindowRestarted(tr.key, item[S.TIME], c.runway, item[S.X], item[S.H]))
             else:
@@ -677,7 +722,7 @@ class LiveSession:
             return []
         tr.lead = best
         x, _, h = best.last_frame
-        events: list[Event] = [Established(tr.key, t, best.runway, x, h)]
+        events: list[Event] = [Established(tr.key, t, best.runway, x, h, best.basis)]
         for sid, (st, lo, hi) in best.states.items():
             if st != UNKNOWN:  # what is already decided on the runway now judged
                 events.append(VerdictChange(tr.key, t, sid, self._name(sid), UNKNOWN, st, x, h, math.nan, lo, hi))
@@ -704,16 +749,32 @@ class LiveSession:
         return sid
 
     def _after(self, tr: AircraftTrack, sample: dict) -> Completed | None:
-        """After h ≤ h_f: keep the touchdown and roll-out (the offline datum needs them)."""
+        """After h ≤ h_f: keep the touchdown and roll-out.  With the datum given (MSL, QNH) the
+        approach is over once on the ground and slow; when the datum is to come from the
+        touchdown, the offline checker looks past the approach's last aligned sample (on-ground
+        samples DATUM_ROWS_AFTER rows on, stale altitudes STALE_AFTER_S on), and so does this,
+        so that the report of the recording is the one `specmon check` gives."""
+        t = float(sample[S.TIME])
         for c in tr.candidates:
-            self._track_y(c, self.frame_sample(sample, c.runway))
-        self._relead(tr, float(sample[S.TIME]))
+            fs = self.frame_sample(sample, c.runway, c.basis)
+            self._track_y(c, fs)
+            if c.alignment.aligned(fs[S.X], fs[S.Y], fs[S.H], c.alignment.relative(_num(sample.get(S.TRACK)))):
+                c.last_aligned_t, c.rows_after = t, 0
+            else:
+                c.rows_after += 1
+        self._relead(tr, t)
         if _truthy(sample.get(S.ONGROUND)):
             tr.ground_count += 1
-        t = float(sample[S.TIME])
         slow = _num(sample.get(S.GROUNDSPEED)) < 15.0
-        if tr.ground_count >= 10 or slow or t - tr.decided_t > self.config.after_s:
-            return self._complete(tr, "landed" if (tr.ground_count or slow) else "h ≤ h_f", open_end=False)
+        reason = "landed" if (tr.ground_count or slow) else "h ≤ h_f"
+        if self.basis.heights_known:
+            if tr.ground_count >= 10 or slow or t - tr.decided_t > self.config.after_s:
+                return self._complete(tr, reason, open_end=False)
+            return None
+        lead = tr.lead
+        looked = lead.rows_after > approach.DATUM_ROWS_AFTER and t - lead.last_aligned_t > approach.STALE_AFTER_S
+        if looked or t - tr.decided_t > max(self.config.after_s, 5 * approach.STALE_AFTER_S):
+            return self._complete(tr, reason, open_end=False)
         return None
 
     # --- time passing -----------------------------------------------------------------------
@@ -773,8 +834,9 @@ class LiveSession:
                 c.pending.clear()
             v = c.monitor.finish(open_end and not c.done)
             if c is tr.lead:
-                end = self.gate.end_text if c.done else approach.GO_AROUND_END if reason == "go-around" else OPEN_END
-                not_judged = approach.window_too_short(self.gate.text, end, c.window.samples) or ""
+                gate = c.basis.gate
+                end = gate.end_text if c.done else approach.GO_AROUND_END if reason == "go-around" else OPEN_END
+                not_judged = approach.window_too_short(gate.text, end, c.window.samples) or ""
                 verdicts = [] if not_judged else v
         last_aligned = max((c.last_aligned_t for c in tr.candidates), default=tr.last_t)
         done = Completed(tr.key, tr.last_t, reason, tr.label, dict(tr.aircraft), tr.runway, verdicts,

@@ -165,3 +165,43 @@ def test_cli_sbs_live_reports_per_approach(tmp_path, capsys):
         assert doc["flights"][0]["approaches"][0]["runway"]["name"].startswith("LFPG/")
     recorded = (tmp_path / "feed.sbs").read_text().splitlines()
     assert len(recorded) == len(messages)
+
+
+def _approaches(doc):
+    """Per aircraft (its label), the judged approaches of a JSON report: runway, window, verdicts."""
+    out = {}
+    for f in doc["flights"]:
+        for a in f.get("approaches", []):
+            w = a["window"]
+            out.setdefault(f["label"], []).append(
+                (a["runway"]["name"], w["t_start"], w["t_end"], w["samples"],
+                 [(v["id"], v["status"], v["robustness"], v["lower"], v["upper"]) for v in a["verdicts"]]))
+    return out
+
+
+@pytest.mark.parametrize("qnh", [True, False], ids=["--qnh", "touchdown datum"])
+def test_a_recording_checks_offline_to_the_live_reports(tmp_path, capsys, qnh):
+    """`specmon live sbs://…` records the feed; `specmon check` of the recording gives the live
+    reports, aircraft by aircraft (with --qnh; and without, the datum from each touchdown)."""
+    from specmon.cli import main
+
+    messages = feed_of(LFPG_FLIGHTS + [OTHER])
+    server = SbsServer(messages, speed=400.0)
+    server.start()
+    record, live_json, check_json = tmp_path / "feed.sbs", tmp_path / "live.json", tmp_path / "check.json"
+    datum = ["--qnh", str(QNH)] if qnh else []
+    try:
+        main(["live", f"sbs://127.0.0.1:{server.port}", "--airport", "LFPG", *datum, "--vso", f"{VSO}m/s",
+              "--record", str(record), "--json", str(live_json), "--plain", "--quiet", "--duration", "6",
+              "--vanish-after", "30"])
+    finally:
+        server.stop()
+    capsys.readouterr()
+    assert len(record.read_text().splitlines()) == len(messages)
+    rc = main(["check", str(record), *datum, "--vso", f"{VSO}m/s", "--json", str(check_json), "--quiet"])
+    assert rc in (0, 1)
+    live, offline = _approaches(json.loads(live_json.read_text())), _approaches(json.loads(check_json.read_text()))
+    callsigns = {opensky.read(_path(n))[0].aircraft["callsign"] for n in LFPG_FLIGHTS}
+    assert set(live) == callsigns  # each LFPG arrival reported live
+    for label, approaches in live.items():
+        assert offline[label] == approaches, label  # the same runway, window and verdicts

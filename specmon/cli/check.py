@@ -12,7 +12,8 @@ from pathlib import Path
 from .. import __version__
 from ..errors import InputError
 from ..result import FlightResult
-from .common import add_judging_options, options_from_args
+from ..report.writer import write_reports
+from .common import add_judging_options, add_report_options, options_from_args, report_files
 
 HELP = "judge the final approaches in flight files (ADS-B CSV/JSON, MAVLink, DataFlash, ULog, trace files)"
 
@@ -55,7 +56,7 @@ exit status: 0 nothing violated (unknowns listed), 1 a specification violated in
 2 bad input or usage (for several files: only if no file could be judged), 3 internal error
 """
 
-FLIGHT_SUFFIXES = {".csv", ".json", ".gz", ".parquet", ".pq", ".tlog", ".bin", ".log", ".ulg"}
+FLIGHT_SUFFIXES = {".csv", ".json", ".gz", ".parquet", ".pq", ".tlog", ".bin", ".log", ".ulg", ".sbs"}
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -71,9 +72,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     src.add_argument("--sysid", type=int, help="MAVLink system id to judge (logs with several vehicles)")
     add_judging_options(p)
     out = p.add_argument_group("reports")
-    out.add_argument("--json", metavar="FILE", help="write the JSON report (schema specmon-report/1)")
-    out.add_argument("--html", metavar="FILE", help="write a self-contained HTML report with plots")
-    out.add_argument("--junit", metavar="FILE", help="write JUnit XML (one test case per approach and spec)")
+    add_report_options(out)
     out.add_argument("--quiet", "-q", action="store_true", help="print nothing; use the exit status")
     out.add_argument("--jobs", "-j", type=int, default=0, help="parallel processes for several files "
                      "(default: the available cores)")
@@ -186,7 +185,7 @@ def run(args) -> int:
         results = lend_datums(results, files, opts, args.format, mapping, args.sysid)
     if not many and results[0].error:
         raise InputError(results[0].error)  # already one line naming the file
-    _write_reports(results, args, opts.spec)
+    write_reports(results, report_files(args), opts.spec)
     if not args.quiet:
         from rich.console import Console
 
@@ -203,21 +202,6 @@ def run(args) -> int:
             print("specmon: no file could be judged", file=sys.stderr)
         return 2
     return 1 if any(r.violated for r in results) else 0
-
-
-def _write_reports(results, args, spec) -> None:
-    if args.json:
-        from ..report.json_report import write_json
-
-        write_json(results, args.json, spec)
-    if args.html:
-        from ..report.html import write_html
-
-        write_html(results, args.html, spec)
-    if args.junit:
-        from ..report.junit import write_junit
-
-        write_junit(results, args.junit)
 
 
 class _progress:

@@ -75,6 +75,24 @@ def parse_wind(text: str) -> tuple[float, float]:
     raise InputError(f"expected {WIND_FORMS}; got {text!r}", "--wind")
 
 
+def add_report_options(group) -> None:
+    """--json, --html, --junit: the report files, the same for check, live and sim."""
+    group.add_argument("--json", metavar="FILE", help="write the JSON report (schema specmon-report/1)")
+    group.add_argument("--html", metavar="FILE", help="write a self-contained HTML report with plots")
+    group.add_argument("--junit", metavar="FILE", help="write JUnit XML (one test case per approach and spec)")
+
+
+def report_files(args: argparse.Namespace):
+    """The report files of ``args`` (:func:`add_report_options`), for specmon.report.writer."""
+    from ..report.writer import ReportFiles
+
+    return ReportFiles(json=_path(args.json), html=_path(args.html), junit=_path(args.junit))
+
+
+def _path(value) -> str | None:
+    return None if value is None else str(value)
+
+
 def parse_sets(items: list[str]) -> dict[str, float]:
     out = {}
     for item in items:

@@ -13,6 +13,8 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..units import parse_quantity
+from ..report.writer import write_reports
+from .common import add_report_options, report_files
 from .common import parse_wind as common_wind
 
 
@@ -50,9 +52,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, metavar="TRACE.csv", help="write the run's trace")
     p.add_argument("--figures", type=Path, default=None, metavar="DIR",
                    help="write the landing-path figures (vertical and horizontal planes)")
-    p.add_argument("--json", type=Path, default=None, metavar="FILE", help="JSON report")
-    p.add_argument("--html", type=Path, default=None, metavar="FILE", help="HTML report")
-    p.add_argument("--junit", type=Path, default=None, metavar="FILE", help="JUnit XML report")
+    add_report_options(p)
     p.add_argument("--replay", type=Path, default=None, metavar="CEX.csv",
                    help="fly a falsification counterexample (specmon falsify) again and check that its trace "
                         "is the same byte for byte (--out writes the new one); exit 4 if it differs")
@@ -162,7 +162,7 @@ def run(args) -> int:
 
         for path in landing_path_figures(trace, args.figures, spec_values=values):
             print(f"figure: {path}")
-    _reports(flight, spec, args)
+    write_reports([flight], report_files(args), spec)  # the same reports as `specmon check` writes
     return 1 if any(v.status == "violated" for v in verdicts) else 0
 
 
@@ -177,19 +177,3 @@ def _print(flight, verdicts, result, online) -> None:
         decided = ", ".join(f"{c.id} {c.status} at x = {c.x:.0f} m" for c in online.decided) or "nothing decided"
         print(f"online monitor (hook, {online.fed} samples): Φ {live.get('phi')}; {decided}; "
               f"{'agrees with' if same else 'DIFFERS from'} the offline check")
-
-
-def _reports(flight, spec, args) -> None:
-    """The same reports as ``specmon check`` writes (specmon.report)."""
-    if args.json:
-        from ..report.json_report import write_json
-
-        write_json([flight], args.json, spec)
-    if args.html:
-        from ..report.html import write_html
-
-        write_html([flight], args.html, spec)
-    if args.junit:
-        from ..report.junit import write_junit
-
-        write_junit([flight], args.junit)
