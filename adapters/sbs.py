@@ -60,8 +60,8 @@ class SbsMessage:
     emergency: bool | None = None
     spi: bool | None = None
     onground: bool | None = None
-    # POSIX s of the logged date/time (the receiver's), when readable: it stands in for a missing
-    # generated time, and is not part of what the message says (equality ignores it)
+    # POSIX s of the logged date/time (the receiver's), read only where the generated time is
+    # missing, for which it stands in; not part of what the message says (equality ignores it)
     logged: float | None = field(default=None, compare=False)
 
     @property
@@ -153,13 +153,14 @@ def parse_line(line: str) -> SbsMessage | None:
         raise SbsError(f"track {track} out of range")
     callsign = fields[10].strip() or None
     squawk = fields[17].strip() or None
+    generated = parse_time(fields[6], fields[7])
     return SbsMessage(
-        transmission=tx, icao24=hex_ident, time=parse_time(fields[6], fields[7]),
+        transmission=tx, icao24=hex_ident, time=generated,
         callsign=callsign, altitude_ft=_num(fields[11], "altitude"),
         groundspeed_kt=_num(fields[12], "ground speed"), track_deg=None if track is None else track % 360.0,
         lat=lat, lon=lon, vertical_rate_fpm=_num(fields[16], "vertical rate"), squawk=squawk,
         alert=parse_flag(fields[18]), emergency=parse_flag(fields[19]), spi=parse_flag(fields[20]),
-        onground=parse_flag(fields[21]), logged=_logged_time(fields[8], fields[9]),
+        onground=parse_flag(fields[21]), logged=None if generated is not None else _logged_time(fields[8], fields[9]),
     )
 
 

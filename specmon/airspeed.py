@@ -32,4 +32,6 @@ def approach_u(u_ground, airspeed, wind: tuple[float, float] | None, runway: Run
     u = u_ground
     if wind is not None:
         u = u + wind_components(wind, runway)[0]  # air-relative speed along the approach
+    if isinstance(u, float):  # one sample (live): numpy's call costs more than the rule
+        return airspeed if math.isfinite(airspeed) else u
     return np.where(np.isfinite(airspeed), airspeed, u)

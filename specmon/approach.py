@@ -114,24 +114,27 @@ class Alignment:
     def relative(self, track_deg):
         """The track relative to the runway heading; an unknown track (NaN) counts as along it."""
         rel = frame.relative_heading(track_deg, self.runway)
+        if isinstance(rel, float):
+            return 0.0 if rel != rel else rel
         return np.where(np.isnan(rel), 0.0, rel)
 
     def cone(self, x):
         """The cone's half-width at ``x`` (it does not narrow past the threshold)."""
-        return (np.maximum(x, 0.0) + self.cone_base_m) * math.tan(math.radians(ALIGN_CONE_DEG))
+        before = (x if x > 0.0 else 0.0) if isinstance(x, float) else np.maximum(x, 0.0)
+        return (before + self.cone_base_m) * math.tan(math.radians(ALIGN_CONE_DEG))
 
     def heading_along(self, rel):
-        return np.abs(rel) < ALIGN_HEADING_DEG
+        return abs(rel) < ALIGN_HEADING_DEG
 
     def on_final(self, x, y, h, rel):
         """In the cone, heading along the runway, not far above it (an unknown height counts
         as low: FR24 writes no altitude on the ground)."""
         low = ~(np.asarray(h) > MAX_APPROACH_H_M)
-        return ((x > -self.length_m) & (x < MAX_APPROACH_X_M) & (np.abs(y) < self.cone(x))
+        return ((x > -self.length_m) & (x < MAX_APPROACH_X_M) & (abs(y) < self.cone(x))
                 & self.heading_along(rel) & low)
 
     def on_runway(self, x, y, rel):
-        return (x <= 0) & (x > -self.length_m) & (np.abs(y) < self.width_m) & (np.abs(rel) < ON_RUNWAY_HEADING_DEG)
+        return (x <= 0) & (x > -self.length_m) & (abs(y) < self.width_m) & (abs(rel) < ON_RUNWAY_HEADING_DEG)
 
     def aligned(self, x, y, h, rel):
         return self.on_final(x, y, h, rel) | self.on_runway(x, y, rel)

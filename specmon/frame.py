@@ -44,9 +44,11 @@ def ground_velocity(groundspeed, track_deg, vertical_rate, runway: Runway):
     return u, v, w
 
 
-def relative_heading(track_deg, runway: Runway) -> np.ndarray:
-    """Heading or track relative to the runway, wrapped to (-180, 180]."""
-    return (np.asarray(track_deg, dtype=float) - runway.heading_deg + 180.0) % 360.0 - 180.0
+def relative_heading(track_deg, runway: Runway):
+    """Heading or track relative to the runway, wrapped to [-180, 180); arrays or a float (the
+    live session asks for one sample at a time, where numpy's call overhead is most of the cost)."""
+    track = track_deg if isinstance(track_deg, float) else np.asarray(track_deg, dtype=float)
+    return (track - runway.heading_deg + 180.0) % 360.0 - 180.0
 
 
 def derivative(t, values) -> np.ndarray:

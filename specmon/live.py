@@ -401,18 +401,17 @@ class LiveSession:
             tr.stale = False
             events.append(Resumed(key, t, t - tr.last_t))
         # the offline cleaning on the samples held: a repeated or earlier timestamp is dropped
-        backwards, duplicate = quality.out_of_order(np.array([tr.last_t, t]))
-        if backwards[1] or duplicate[1]:
-            tr.counters["backwards" if backwards[1] else "duplicate"] += 1
+        backwards, duplicate = quality.time_fault(t, tr.last_t)
+        if backwards or duplicate:
+            tr.counters["backwards" if backwards else "duplicate"] += 1
             return events
         if math.isfinite(tr.last_t):
             tr.dts.append(t - tr.last_t)
         tr.last_t = t
         lat, lon = _num(sample.get(S.LAT)), _num(sample.get(S.LON))
         previous, tr.prev_latlon = tr.prev_latlon, (lat, lon)
-        stale_pos = previous is not None and bool(quality.stale_positions(
-            np.array([previous[0], lat]), np.array([previous[1], lon]),
-            np.array([math.nan, _num(sample.get(S.GROUNDSPEED))]))[1])
+        stale_pos = previous is not None and bool(quality.repeated_while_moving(
+            lat, lon, previous[0], previous[1], _num(sample.get(S.GROUNDSPEED))))
         if tr.phase == "tracking":
             tr.history.append(sample)
             while tr.history and t - tr.history[0][S.TIME] > self.config.history_s:
@@ -863,10 +862,15 @@ def _needs_climb(sample: dict) -> bool:
 
 
 def _spike(before: dict, sample: dict, after: dict) -> bool:
-    """:func:`specmon.quality.spikes` on three consecutive samples: is the middle one a spike?"""
-    rows = (before, sample, after)
-    t, lat, lon, alt = (np.array([_num(r.get(k)) for r in rows]) for k in (S.TIME, S.LAT, S.LON, S.ALT))
-    return bool(quality.spikes(t, lat, lon, alt)[1])
+    """As :func:`specmon.quality.spikes`: the links to both neighbours are impossible steps."""
+    return _impossible(before, sample) and _impossible(sample, after)
+
+
+def _impossible(a: dict, b: dict) -> bool:
+    """:func:`specmon.quality.impossible_step` from ``a`` to ``b`` (later: times are in order)."""
+    dist = haversine_m(_num(a.get(S.LAT)), _num(a.get(S.LON)), _num(b.get(S.LAT)), _num(b.get(S.LON)))
+    dt = float(b[S.TIME]) - float(a[S.TIME])
+    return bool(quality.impossible_step(dt, dist, _num(b.get(S.ALT)) - _num(a.get(S.ALT))))
 
 
 def _num(v) -> float:

@@ -72,29 +72,45 @@ def clean(trace: Trace) -> Trace:
     return trace.with_(data=d, quality=findings)
 
 
-def out_of_order(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(backwards, duplicate) per sample: its time is before, or equal to, an earlier one's.
+# Each test is written once, on a sample and what came before it, and works on floats (the live
+# session, one sample at a time) and on arrays (clean(), a whole track at once).
+
+def time_fault(t, latest_before):
+    """(backwards, duplicate): the sample's time is before, or equal to, the latest before it.
     The first sample of each instant is kept, in arrival (file) order."""
-    running = np.maximum.accumulate(t)
-    backwards = np.concatenate([[False], t[1:] < running[:-1]])
-    dup = np.concatenate([[False], (t[1:] == running[:-1]) & ~backwards[1:]])
-    return backwards, dup
+    return t < latest_before, t == latest_before
+
+
+def repeated_while_moving(lat, lon, prev_lat, prev_lon, groundspeed):
+    """The previous sample's position again while the aircraft moves: a stale position."""
+    return (lat == prev_lat) & (lon == prev_lon) & (groundspeed > STALE_SPEED_MPS)
+
+
+def impossible_step(dt, distance, climb):
+    """From one sample to the next faster than any aircraft, horizontally or vertically (an
+    unknown altitude proves nothing: NaN compares false)."""
+    return (distance / dt > MAX_SPEED_MPS) | (abs(climb) / dt > MAX_CLIMB_MPS)
+
+
+def out_of_order(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(backwards, duplicate) per sample of a track (:func:`time_fault`)."""
+    latest = np.concatenate([[-np.inf], np.maximum.accumulate(t)[:-1]])
+    return time_fault(t, latest)
 
 
 def stale_positions(lat: np.ndarray, lon: np.ndarray, groundspeed: np.ndarray | None) -> np.ndarray:
-    """Per sample: the previous sample's position repeated while the aircraft moves (the
-    position is old).  Without a ground speed every repeat is stale."""
-    moving = groundspeed > STALE_SPEED_MPS if groundspeed is not None else np.ones(len(lat), bool)
-    return np.concatenate([[False], (lat[1:] == lat[:-1]) & (lon[1:] == lon[:-1]) & moving[1:]])
+    """Per sample of a track: :func:`repeated_while_moving`.  Without a ground speed every
+    repeat is stale."""
+    gs = groundspeed if groundspeed is not None else np.full(len(lat), np.inf)
+    return np.concatenate([[False], repeated_while_moving(lat[1:], lon[1:], lat[:-1], lon[:-1], gs[1:])])
 
 
 def impossible_steps(t: np.ndarray, lat: np.ndarray, lon: np.ndarray, alt: np.ndarray) -> np.ndarray:
-    """Per pair of consecutive samples: faster than any aircraft, horizontally or vertically
-    (an unknown altitude or time step proves nothing)."""
+    """Per pair of consecutive samples of a track: :func:`impossible_step`."""
     dt = np.diff(t)
     dist = haversine_m(lat[:-1], lon[:-1], lat[1:], lon[1:])
     with np.errstate(invalid="ignore", divide="ignore"):
-        fast = (dist / dt > MAX_SPEED_MPS) | (np.abs(np.diff(alt)) / dt > MAX_CLIMB_MPS)
+        fast = impossible_step(dt, dist, np.diff(alt))
     return np.nan_to_num(fast, nan=False).astype(bool)
 
 

@@ -90,11 +90,16 @@ def bearing(lat1, lon1, lat2, lon2):
 
 
 def haversine_m(lat1, lon1, lat2, lon2):
-    """Great-circle distance in metres (arrays or floats): the one distance of the project."""
-    p1, p2 = np.radians(lat1), np.radians(lat2)
-    dp, dl = p2 - p1, np.radians(np.asarray(lon2) - np.asarray(lon1))
-    a = np.sin(dp / 2) ** 2 + np.cos(p1) * np.cos(p2) * np.sin(dl / 2) ** 2
-    return 2 * EARTH_RADIUS_M * np.arcsin(np.sqrt(np.clip(a, 0.0, 1.0)))  # rounding can push a past 1
+    """Great-circle distance in metres: the one distance of the project.  Arrays, or floats
+    (then with :mod:`math`: numpy costs ~10 µs a call on single values, and the live session
+    measures one step at a time)."""
+    xp = math if all(isinstance(v, float) for v in (lat1, lon1, lat2, lon2)) else np
+    p1, p2 = xp.radians(lat1), xp.radians(lat2)
+    dp = p2 - p1
+    dl = xp.radians(lon2 - lon1) if xp is math else np.radians(np.asarray(lon2) - np.asarray(lon1))
+    a = xp.sin(dp / 2) ** 2 + xp.cos(p1) * xp.cos(p2) * xp.sin(dl / 2) ** 2
+    a = min(max(a, 0.0), 1.0) if xp is math else np.clip(a, 0.0, 1.0)  # rounding can push a past 1
+    return 2 * EARTH_RADIUS_M * (math.asin(math.sqrt(a)) if xp is math else np.arcsin(np.sqrt(a)))
 
 
 class RunwayDatabase:
