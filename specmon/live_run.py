@@ -36,6 +36,9 @@ from .trace import Trace
 from .verdict import VIOLATED
 
 LOG = logging.getLogger("specmon.live")
+# a library's logger: silent unless the application gives it a handler (specmon live --log FILE),
+# never Python's last-resort handler on stderr (which would print each violation twice)
+logging.getLogger("specmon").addHandler(logging.NullHandler())
 AUTO_RUNWAY_EVERY_S = 30.0  # automatic runway detection: the runways near the vehicle, this often
 AUTO_RUNWAY_RADIUS_M = 30_000.0
 TICK_EVERY_S = 0.1  # staleness is checked this often on the source's clock (and whenever it is idle)
