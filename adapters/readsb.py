@@ -10,7 +10,9 @@ address), ``timestamp`` (POSIX s, float), optional ``r`` (registration), ``t`` (
       geometric vertical rate ft/min, indicated airspeed kt, roll deg ]
 
 (older readsb versions stop after the details object).  Flags: 1 stale position, 2 start of
-a new leg, 4 vertical rate is geometric, 8 altitude is geometric.  tar1090 serves these
+a new leg, 4 vertical rate is geometric, 8 altitude is geometric.  A trace file holds an
+aircraft's whole day: it is cut into flights as the fleet reader cuts a stream (:func:`flights`),
+one Trace each, labelled by the callsign of its own entries.  tar1090 serves these
 files gzip-compressed, so gzip is read by content whatever the file is called.  ``line`` is
 the 1-based index of the trace entry.
 """
@@ -25,6 +27,7 @@ import pandas as pd
 
 from specmon import signals as S
 from specmon.errors import InputError
+from specmon.fleet import flight_pieces
 from specmon.trace import Finding, Trace
 from specmon.units import FPM, FT, KT
 
@@ -43,9 +46,10 @@ def sniff(head) -> bool:
     return text.startswith("{") and bool(_TRACE_KEY.search(text)) and '"timestamp"' in text
 
 
-def read(path: str) -> Trace:
+def read(path: str) -> list[Trace]:
+    """One Trace per flight in the file: a trace file holds an aircraft's day (or more)."""
     doc, findings = parse_document(read_bytes(path), path)
-    return trace_from_document(doc, path, findings)
+    return flights(trace_from_document(doc, path, findings), doc)
 
 
 # --- JSON, whole or cut short --------------------------------------------------------------------
@@ -180,13 +184,43 @@ def trace_from_document(doc: dict, path: str, findings: list[Finding]) -> Trace:
     return finish(trace, path, findings)
 
 
+# --- one aircraft's day: the flights in it ---------------------------------------------------------
+def flights(trace: Trace, doc: dict) -> list[Trace]:
+    """The trace cut into its flights by the fleet reader's rule (:func:`specmon.fleet.flight_pieces`:
+    15 min unseen, or 10 min into a stay on the ground), each labelled by its own callsign
+    (readsb writes it in the details objects of the entries) and numbered
+    (``aircraft["flight"]``, 1-based) when there are several."""
+    d = trace.data
+    ground = d[S.ONGROUND].astype("boolean").fillna(False).to_numpy(dtype=bool)
+    pieces = flight_pieces(d[S.TIME].to_numpy(float), ground)
+    if len(pieces) < 2:
+        return [trace]
+    details = [e[8] if len(e) > 8 else None for e in doc["trace"]]
+    out = []
+    for k, (a, b) in enumerate(pieces):
+        aircraft = {key: v for key, v in trace.aircraft.items() if key != "callsign"}
+        callsign = _callsign(details[a:b])
+        if callsign:
+            aircraft["callsign"] = callsign
+        aircraft["flight"] = k + 1
+        meta = dict(trace.meta, flight_of=len(pieces))
+        out.append(trace.with_(data=d.iloc[a:b].reset_index(drop=True), aircraft=aircraft, meta=meta,
+                               quality=list(trace.quality)))
+    return out
+
+
+def _callsign(details) -> str | None:
+    for item in details:
+        if isinstance(item, dict) and str(item.get("flight") or "").strip():
+            return str(item["flight"]).strip()
+    return None
+
+
 def _aircraft(doc: dict, rows: pd.DataFrame) -> dict:
     aircraft = {}
-    if 8 in rows:
-        for details in rows[8]:
-            if isinstance(details, dict) and str(details.get("flight") or "").strip():
-                aircraft["callsign"] = str(details["flight"]).strip()
-                break
+    callsign = _callsign(rows[8]) if 8 in rows else None
+    if callsign:
+        aircraft["callsign"] = callsign
     for key, name in (("icao", "icao24"), ("r", "registration"), ("t", "type"), ("desc", "description")):
         if doc.get(key):
             aircraft[name] = str(doc[key]).strip()
@@ -194,7 +228,7 @@ def _aircraft(doc: dict, rows: pd.DataFrame) -> dict:
 
 
 def _meta(doc: dict, rows: pd.DataFrame, flags: np.ndarray, lines: np.ndarray) -> dict:
-    meta = {"timestamp": float(doc["timestamp"]),
+    meta = {"timestamp": float(doc["timestamp"]), "adsb": True,  # velocity apart from position (crosscheck)
             "leg_starts": [int(x) for x in lines[(flags & FLAG_NEW_LEG) > 0]],
             "stale_positions": int(((flags & FLAG_STALE) > 0).sum()),
             "geometric_vertical_rates": int(((flags & FLAG_GEOM_RATE) > 0).sum()),

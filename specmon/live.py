@@ -49,16 +49,18 @@ from . import approach, frame, quality
 from . import signals as S
 from .airspeed import approach_u
 from .approach import Alignment, WindowGate, ground_altitude
+from .glidepath import UNKNOWN as PROFILE_UNKNOWN
 from .runways import Runway, haversine_m
 from .spec import Spec
 from .trace import Datum, Trace
 from .units import FT
-from .verdict import OPEN_END, SATISFIED, UNKNOWN, VIOLATED, Verdict, gap_in_data
+from .verdict import OPEN_END, SATISFIED, UNKNOWN, VIOLATED, Verdict, gap_in_data, unseen_start
 
 GEODETIC = (S.TIME, S.LAT, S.LON, S.ALT, S.GROUNDSPEED, S.TRACK, S.VERTICAL_RATE, S.ONGROUND)
 PARALLEL_GATE_S = 60.0  # after establishment: how long another runway's gate is looked for
 RELEAD_EVERY = 8  # samples between re-choosing the closest runway (a median over the approach)
 PSI = "__psi"  # the sample key of ψ when the window ends by distance (heights unknown)
+NOT_AN_APPROACH = "not an approach"  # the run it established on is level or climbing: offline drops it
 MSL = Datum("msl", 0.0, 0.0, "source altitude is MSL")
 
 
@@ -272,6 +274,7 @@ class AircraftTrack:
     # MERGE_GAP_S without one (offline: aligned runs closer than that are one approach)
     aligned_until: float | None = None
     established_t: float = -math.inf
+    first_t: float | None = None  # the first sample processed (the track's start)
     relead_count: int = 0
     held: dict | None = None  # the latest sample, until the next says whether it is a spike
     before_held: dict | None = None
@@ -464,6 +467,8 @@ class LiveSession:
     def _process(self, tr: AircraftTrack, sample: dict) -> list[Event]:
         events: list[Event] = []
         t = float(sample[S.TIME])
+        if tr.first_t is None:
+            tr.first_t = t
         if tr.phase == "tracking":
             if tr.aligned_until is not None:
                 if self._aligned_any(sample):
@@ -528,6 +533,9 @@ class LiveSession:
             return None
         found.sort(key=lambda f: f[0])
         tr.candidates = [self._candidate(rw, basis) for _, rw, _, _ in found]
+        if float(sample[S.TIME]) == tr.first_t:  # its first sample already inside the window (offline: open_start)
+            for c, (_, _, x, h) in zip(tr.candidates, found):
+                c.monitor.mark_unseen_start(unseen_start(x, h if basis.heights_known else None))
         tr.lead = tr.candidates[0]
         tr.phase = "established"
         tr.established_t = float(sample[S.TIME])
@@ -837,9 +845,16 @@ class LiveSession:
                 end = gate.end_text if c.done else approach.GO_AROUND_END if reason == "go-around" else OPEN_END
                 not_judged = approach.window_too_short(gate.text, end, c.window.samples) or ""
                 verdicts = [] if not_judged else v
+        samples = tr.all_samples()
+        profile = self._profile(tr, samples)
+        if profile is not None and profile.kind == PROFILE_UNKNOWN:  # as offline: it may be a level pass
+            not_judged, verdicts = f"it may be no approach: {profile.describe()}", []
+        elif profile is not None and not profile.is_approach:
+            # the offline rule on the run it established on: level or climbing along the axis
+            not_judged, verdicts = f"{NOT_AN_APPROACH}: {profile.describe()}", []
         last_aligned = max((c.last_aligned_t for c in tr.candidates), default=tr.last_t)
         done = Completed(tr.key, tr.last_t, reason, tr.label, dict(tr.aircraft), tr.runway, verdicts,
-                         tr.all_samples(), dict(tr.counters), tr.lead.window if tr.lead else None, not_judged)
+                         samples, dict(tr.counters), tr.lead.window if tr.lead else None, not_judged)
         self.counters["completed"] += 1
         # start over: the aircraft may fly another approach; not before it has left this one
         tr.history = deque()
@@ -848,6 +863,31 @@ class LiveSession:
         tr.decided_t, tr.ground_count, tr.stale, tr.gap_marked = None, 0, False, False
         tr.aligned_until = last_aligned if rearm else None
         return done
+
+    def _profile(self, tr: AircraftTrack, samples: pd.DataFrame):
+        """The vertical profile of the aligned run the lead runway's window lies in, by the
+        offline detector's rule (:func:`specmon.approach.run_profile`) on the samples kept."""
+        lead = tr.lead
+        if lead is None or not len(samples):
+            return None
+        cols = {k: pd.to_numeric(samples[k], errors="coerce").to_numpy(float) if k in samples
+                else np.full(len(samples), np.nan) for k in (S.TIME, S.LAT, S.LON, S.ALT, S.TRACK, S.GROUNDSPEED)}
+        # the samples the offline detector sees: repeated stale positions are left out, as clean() does
+        keep = ~quality.stale_positions(cols[S.LAT], cols[S.LON], cols[S.GROUNDSPEED])
+        samples = samples[keep]
+        cols = {k: v[keep] for k, v in cols.items()}
+        onground = (samples[S.ONGROUND].map(_truthy).to_numpy(bool) if S.ONGROUND in samples
+                    else np.zeros(len(samples), bool))
+        alt = cols[S.ALT] + lead.basis.datum.offset_m
+        x, y, h = frame.position(cols[S.LAT], cols[S.LON], alt, lead.runway)
+        aligned = lead.alignment.aligned(x, y, h, lead.alignment.relative(cols[S.TRACK]))
+        t = cols[S.TIME]
+        runs = approach.runs_of(aligned & np.isfinite(x), t)
+        if not runs:
+            return None
+        start = lead.window.t_start if math.isfinite(lead.window.t_start) else t[-1]
+        a, b = next(((a, b) for a, b in runs if t[a] <= start <= t[b]), runs[-1])
+        return approach.run_profile(t, x, alt, onground, a, b)
 
     # --- reading ------------------------------------------------------------------------------
     def in_progress(self) -> list[AircraftTrack]:

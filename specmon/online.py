@@ -213,7 +213,7 @@ class _KernelSource:
     Each operator of the monitor has its emitter, and each emits straight-line code on the
     state above: the bounds' margins, Φ's conjunction, ψ, the until's tracks, the judging of
     the window's samples (invariants, runs, first violation), the running intervals and
-    their decisions, and the phantom sample of a gap.  :mod:`specmon.online_reference`
+    their decisions, and the phantom samples of a gap and of an unseen start.  :mod:`specmon.online_reference`
     is the same operators written as plain Python, which the tests hold the kernel to.
     """
 
@@ -403,6 +403,11 @@ class _KernelSource:
                         "else:",
                         f"    lower_{i} = {_v('best_low', i)}; upper_{i} = {_v('best_high', i)} if "
                         f"{_v('best_high', i)} > {_v('prefix_high', i)} else {_v('prefix_high', i)}"]
+                if not self.items[i].decidable:  # the until's signal unavailable: as settle_conjunction,
+                    for j in self.invariants:  # no more than its conjuncts' upper bounds
+                        if self.items[j].id in self.mon._conjunct_ids:
+                            out += [f"if {self._upper(j)} < upper_{i}: upper_{i} = {self._upper(j)}"]
+                    out += [f"if lower_{i} > upper_{i}: lower_{i} = upper_{i}"]
         running, ended = [], []
         for i in (i for i, it in enumerate(self.items) if it.decidable):
             if self.until[i]:
@@ -427,8 +432,22 @@ class _KernelSource:
         out += ["if judging:"] + _indent([f"{_v('unsure', i)} = True" for i in self.invariants] or ["pass"])
         for i in range(len(self.items)):
             if self.until[i]:
+                # a gap hides behaviour, not the window's end (ψ −∞ there, as offline); the unknown
+                # future of an open end (force) may end it (ψ unknown)
                 out += ([f"if {_v('exact', i)}:"] + _indent(self._leave_exact(i))
-                        + self._unknown_step(i, "NAN", "NAN", "NAN", "False"))
+                        + ["if force:"] + _indent(self._unknown_step(i, "NAN", "NAN", "NAN", "False"))
+                        + ["else:"] + _indent(self._unknown_step(i, "NAN", "NAN", "NINF", "True")))
+        return out + ["return True"]
+
+    def start(self) -> list[str]:
+        """A phantom unknown sample before the first one: the track starts inside the window
+        (offline: ``Window.open_start``); only before any sample."""
+        out = ["if samples != 0:", "    return False"]
+        out += [f"{_v('unsure', i)} = True" for i in self.invariants]
+        for i in range(len(self.items)):
+            if self.until[i]:
+                out += ([f"if {_v('exact', i)}:"] + _indent(self._leave_exact(i))
+                        + self._unknown_step(i, "NAN", "NAN", "NINF", "True"))
         return out + ["return True"]
 
     # --- the whole --------------------------------------------------------------------------------
@@ -448,9 +467,10 @@ class _KernelSource:
         src += _indent(["def update(sample):", f"    nonlocal {', '.join(state)}"] + _indent(body))
         src += _indent(["def gap(force=False):", f"    nonlocal {', '.join(state)}", "    if force: last_gap = -1"]
                        + _indent(self.gap()))
+        src += _indent(["def start():", f"    nonlocal {', '.join(state)}"] + _indent(self.start()))
         src += _indent(["def get_state():",
                         "    return {" + ", ".join(f"{s!r}: {s}" for s in state) + ", 'HIST': HIST}"])
-        src += _indent(["return update, gap, get_state"])
+        src += _indent(["return update, gap, start, get_state"])
         return "\n".join(src) + "\n"
 
 
@@ -485,7 +505,7 @@ class OnlineMonitor:
             from .online_reference import ReferenceKernel
 
             ref = ReferenceKernel(self)
-            self.update, self._gap, self._state = ref.update, ref.gap, ref.get_state
+            self.update, self._gap, self._start, self._state = ref.update, ref.gap, ref.start, ref.get_state
         elif kernel != "compiled":
             raise ValueError(f"kernel must be 'compiled' or 'reference', not {kernel!r}")
 
@@ -510,6 +530,7 @@ class OnlineMonitor:
         self.spread = {sp.id: (self.h_uncertainty if S.H in sp.signals(set(values)) else 0.0) for sp in active}
         self._undecidable = frozenset(it.id for it in items if not it.decidable)
 
+        self._conjunct_ids = frozenset(f.conjuncts) if f is not None else frozenset()
         kernel = _KernelSource(self)
         self._phi_spread = kernel.phi_spread
         self._names = kernel.names_sorted
@@ -517,7 +538,7 @@ class OnlineMonitor:
         namespace = {"INF": INF, "NINF": -INF, "NAN": NAN, "_pow": _pow, "_div": _div,
                      **{f"_fn_{k}": v for k, v in _FUNCTIONS.items()}}
         exec(_compiled(self._source), namespace)
-        self.update, self._gap, self._state = namespace["_factory"](
+        self.update, self._gap, self._start, self._state = namespace["_factory"](
             self.ids, self._undecidable, self._clean, self._change, OnlineStatus, tuple.__new__,
             operator.itemgetter(*self._names))
 
@@ -551,6 +572,14 @@ class OnlineMonitor:
         if reason:
             self._gap_reasons.append(reason)
         self._gap()  # nothing before the first sample is judged; a gap is one unknown sample
+
+    def mark_unseen_start(self, reason: str = "") -> None:
+        """What came before the first sample is unseen: the track starts inside the window
+        (offline: ``Window.open_start``); called before the first ``update``."""
+        if self._finished:
+            raise RuntimeError("mark_unseen_start() after finish()")
+        if self._start() and reason:
+            self._gap_reasons.append(reason)
 
     @property
     def samples(self) -> int:

@@ -92,7 +92,7 @@ def _nan_min(values: list[float]) -> float:
 
 
 class ReferenceKernel:
-    """``update``, ``gap`` and ``get_state`` of one monitor, in plain Python."""
+    """``update``, ``gap``, ``start`` and ``get_state`` of one monitor, in plain Python."""
 
     def __init__(self, mon: "OnlineMonitor"):
         self.mon = mon
@@ -221,8 +221,17 @@ class ReferenceKernel:
         st = self.state[i]
         if self.until[i]:
             if st.exact:
-                return st.best, st.best if st.best > st.prefix else st.prefix
-            return st.best_low, st.best_high if st.best_high > st.prefix_high else st.prefix_high
+                lower, upper = st.best, st.best if st.best > st.prefix else st.prefix
+            else:
+                lower, upper = st.best_low, st.best_high if st.best_high > st.prefix_high else st.prefix_high
+            if not self.mon.items[i].decidable:
+                # the until's signal unavailable (the window ends by distance): Φ is no more than
+                # any of its conjuncts (specmon.verdict.settle_conjunction)
+                for j, it in enumerate(self.mon.items):
+                    if not self.until[j] and it.id in self.mon._conjunct_ids:
+                        upper = min(upper, self.interval(j, judging)[1])
+                lower = min(lower, upper)
+            return lower, upper
         spread = self.mon.spread[self.mon.items[i].id]
         upper = st.worst + spread if spread else st.worst
         lower = -INF if st.unsure else (st.worst - spread if spread else st.worst)
@@ -261,8 +270,26 @@ class ReferenceKernel:
             if self.until[i]:
                 if st.exact:
                     st.leave_exact(self.samples)
-                st.unknown_step(NAN, NAN, NAN, False)
+                # a gap hides behaviour, not the window's end (ψ −∞ there, as offline); the
+                # unknown future of an open end (``force``) may end it (ψ unknown)
+                if force:
+                    st.unknown_step(NAN, NAN, NAN, False)
+                else:
+                    st.unknown_step(NAN, NAN, -INF, True)
             elif self.judging:
+                st.unsure = True
+        return True
+
+    def start(self) -> bool:
+        """A phantom unknown sample before the first one (the track starts inside the window)."""
+        if self.samples != 0:
+            return False
+        for i, st in enumerate(self.state):
+            if self.until[i]:
+                if st.exact:
+                    st.leave_exact(self.samples)
+                st.unknown_step(NAN, NAN, -INF, True)
+            else:
                 st.unsure = True
         return True
 

@@ -22,7 +22,7 @@ from specmon.adapters import read_tracks
 from specmon.approach import qnh_datum
 from specmon.check import CheckOptions, check_trace
 from specmon.errors import InputError
-from specmon.live import MSL, Completed, LiveConfig, LiveSession
+from specmon.live import MSL, NOT_AN_APPROACH, Completed, LiveConfig, LiveSession
 from specmon.runways import Runway, RunwayDatabase, destination, runway_from_file
 from specmon.spec import load_spec
 from specmon.trace import Datum, Trace
@@ -44,8 +44,13 @@ def offline(trace: Trace, opts: CheckOptions):
     try:
         result = check_trace(trace, opts)
     except InputError as exc:  # nothing judged: the reason of the first approach, if any
-        return [], [exc.problem] if "sample(s); at least" in exc.problem else []
-    return result.approaches, [f.message for f in result.quality if f.kind == "approach" and "sample(s)" in f.message]
+        return [], [exc.problem] if _windowed(exc.problem) else []
+    return result.approaches, [f.message for f in result.quality if f.kind == "approach" and _windowed(f.message)]
+
+
+def _windowed(problem: str) -> bool:
+    """A 'not judged' of an approach that had a window (live, one that was established)."""
+    return "sample(s); at least" in problem or "it may be no approach" in problem
 
 
 def live(trace: Trace, cfg: LiveConfig) -> list[Completed]:
@@ -65,7 +70,18 @@ def assert_equal(trace: Trace, opts: CheckOptions, cfg: LiveConfig) -> list:
     live_judged = [d for d in done if not d.not_judged]
     live_skipped = [d for d in done if d.not_judged]
     assert [a.runway.name for a in judged] == [d.runway.name for d in live_judged]
-    assert [s.split("not judged: ")[-1] for s in skipped] == [d.not_judged for d in live_skipped]
+    # the approaches not judged: each offline one is not judged live either, for the same reason
+    # where it is the window's length.  Whether an aligned run descends at all
+    # (specmon.glidepath) the live session tells from the samples it keeps, the offline checker
+    # from the whole aligned run: live may also leave unjudged a run that offline drops as no
+    # approach at all, and call "too short" one that offline calls "it may be no approach".
+    profile_words = ("it may be no approach", NOT_AN_APPROACH)
+    assert len(skipped) <= len(live_skipped)
+    extra = len(live_skipped) - len(skipped)
+    assert sum(d.not_judged.startswith(profile_words) for d in live_skipped) >= extra
+    for s in skipped:  # the same words where both say the window is too short
+        if "sample(s)" in s and all("sample(s)" in d.not_judged for d in live_skipped):
+            assert s.split("not judged: ")[-1] in [d.not_judged for d in live_skipped]
     for a, d in zip(judged, live_judged):
         w = a.window
         assert (w.t_start, w.t_end, w.samples) == (d.window.t_start, d.window.t_end, d.window.samples), a.runway.name
@@ -137,7 +153,7 @@ def test_the_real_px4_logs_hold_no_approach_on_either_side(path):
     d = trace.data
     near = DB.near(float(d[S.LAT].iloc[0]), float(d[S.LON].iloc[0]), 30_000.0)
     opts = CheckOptions(spec=PAPER, vso_mps=VSO)
-    with pytest.raises(InputError, match="approaches no runway"):
+    with pytest.raises(InputError, match="approaches no runway|ground-only track"):
         check_trace(trace, opts)
     cfg = replace(adsb_config([], datum=MSL), runways=[r for r in near if not r.closed])
     assert cfg.runways and not live(trace, cfg)
@@ -258,8 +274,9 @@ def test_unknown_heights_gate_and_end_by_distance_on_both_sides():
     the window by distance, and leave Φ5 and Φ unknown with the same reason."""
     rw = DB.get("LFPG/26L")
     trace = replace(approach(rw, x_end=250.0, alt_offset=-120.0), alt_datum="pressure")
-    unresolved = Datum("unresolved", 0.0, math.inf, "the track has no on-ground samples on the runway and no "
-                       "touchdown, and no --qnh was given: height above the threshold is not known")
+    offline_datum = check_trace(trace, CheckOptions(spec=PAPER, vso_mps=VSO, runway=rw)).approaches[0].datum
+    assert offline_datum.method == "unresolved"
+    unresolved = Datum("unresolved", 0.0, math.inf, offline_datum.detail)  # live: the same words
     judged = _judge_generated(trace, [rw], datum=unresolved)
     assert judged[0].datum.method == "unresolved"
     assert judged[0].window.gate.startswith("x ≤ ")

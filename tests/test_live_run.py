@@ -33,6 +33,9 @@ DB = RunwayDatabase.bundled()
 KARB = DB.get("KARB/06")
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACE = 0.2 / 8 / 1.2
+# the synthetic approach starts 600 m out, 39 m up: a gate below that, so that its window starts
+# inside the data (a track that starts inside the window is unknown: what came before is unseen)
+GATE = ["--gate-height", "35m"]
 
 
 class ListSource:
@@ -150,7 +153,7 @@ def test_one_bad_vehicle_does_not_end_the_session(tmp_path):
     sender.start()
     record, report = tmp_path / "rec.tlog", tmp_path / "r.json"
     try:
-        rc = main(["live", f"udp:127.0.0.1:{port}", "--runway", "KARB/06", "--vso", "48kt", "--max-gap", "1",
+        rc = main(["live", f"udp:127.0.0.1:{port}", "--runway", "KARB/06", "--vso", "48kt", "--max-gap", "1", *GATE,
                    "--record", str(record), "--json", str(report), "--plain", "--quiet", "--duration", "7"])
     finally:
         sender.stop()
@@ -176,7 +179,7 @@ def test_sigterm_and_sighup_end_it_as_ctrl_c_does(tmp_path, signame):
     port = free_port()
     sender = MavlinkSender(port, pkts[:k] + [("sleep", 30.0)], pace_s=PACE)
     record, junit, log = tmp_path / "rec.tlog", tmp_path / "r.xml", tmp_path / "live.log"
-    proc = _live_process(port, tmp_path, "--record", str(record), "--junit", str(junit), "--log", str(log))
+    proc = _live_process(port, tmp_path, *GATE, "--record", str(record), "--junit", str(junit), "--log", str(log))
     sender.start()
     try:
         end = time.monotonic() + 20
@@ -219,7 +222,7 @@ def test_the_log_names_what_the_session_did(tmp_path):
     sender.start()
     log = tmp_path / "live.log"
     try:
-        main(["live", f"udp:127.0.0.1:{port}", "--runway", "KARB/06", "--vso", "48kt", "--max-gap", "1",
+        main(["live", f"udp:127.0.0.1:{port}", "--runway", "KARB/06", "--vso", "48kt", "--max-gap", "1", *GATE,
               "--record", str(tmp_path / "r.tlog"), "--plain", "--quiet", "--duration", "6", "--log", str(log)])
     finally:
         sender.stop()
