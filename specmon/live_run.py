@@ -207,13 +207,17 @@ class LiveRun:
     def _judge(self, done: Completed) -> None:
         """The offline checker on what was recorded of the aircraft; each approach once."""
         self.completed += 1
-        try:
-            trace = self.source.recorded_trace(done.key)
-        except InputError as exc:  # this aircraft's recording cannot be read: not the session's end
-            self.display.line(f"{done.label}: the recording cannot be read back ({exc.one_line()}); judged on "
-                              "the samples the session kept")
-            LOG.warning("%s: recording not readable: %s", done.label, exc.one_line())
-            trace = done.trace(f"{self.source.name} {done.label}", "live", self.source.alt_datum)
+        kept = done.trace(f"{self.source.name} {done.label}", "live", self.source.alt_datum)
+        if self.source.recording is None:  # --no-record: the samples the session kept
+            trace = kept
+        else:
+            try:
+                trace = self.source.recorded_trace(done.key)
+            except InputError as exc:  # this aircraft's recording cannot be read: not the session's end
+                self.display.line(f"{done.label}: the recording cannot be read back ({exc.one_line()}); judged on "
+                                  "the samples the session kept")
+                LOG.warning("%s: recording not readable: %s", done.label, exc.one_line())
+                trace = kept
         if len(trace) < 3:
             self.display.line(f"{done.label}: too few samples recorded to judge ({len(trace)})")
             return
