@@ -25,8 +25,9 @@ def test_wind_forms(text, want):
     ("240", "--wind: expected DIR/SPEED"),
     ("banana", "--wind: expected DIR/SPEED"),
     ("240/fast", "--wind: cannot read 'fast'"),
-    ("400/12", "--wind: direction must be 0..360"),
-    ("240/-5", "--wind: direction must be 0..360 and speed >= 0"),
+    ("400/12", "--wind: wind direction 400° is not within 0 … 360°"),
+    ("240/-5", "--wind: wind speed -5 kt is not within 0 … 194 kt"),
+    ("250/12ft", "--wind: "),  # a length is no speed
     ("LFPG 071430Z VRB03KT", "--wind: variable wind (VRB) has no direction"),
 ])
 def test_bad_wind_is_a_one_line_error(text, message):

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
+from ..errors import InputError
 from ..result import FlightResult
 from ..spec import Spec
 
@@ -31,23 +32,28 @@ class ReportFiles:
 
 
 def write_reports(results: Sequence[FlightResult], files: ReportFiles, spec: Spec) -> list[str]:
-    """Every report file asked for, of all ``results``; the paths written."""
+    """Every report file asked for, of all ``results``; the paths written.  A file that cannot
+    be written (a full disk, a folder that went away) is an InputError naming it and its option."""
     written = []
-    if files.json:
-        from .json_report import write_json
+    for option, path in (("--json", files.json), ("--html", files.html), ("--junit", files.junit)):
+        if not path:
+            continue
+        try:
+            if option == "--json":
+                from .json_report import write_json
 
-        write_json(list(results), files.json, spec)
-        written.append(files.json)
-    if files.html:
-        from .html import write_html
+                write_json(list(results), path, spec)
+            elif option == "--html":
+                from .html import write_html
 
-        write_html(list(results), files.html, spec)
-        written.append(files.html)
-    if files.junit:
-        from .junit import write_junit
+                write_html(list(results), path, spec)
+            else:
+                from .junit import write_junit
 
-        write_junit(list(results), files.junit)
-        written.append(files.junit)
+                write_junit(list(results), path)
+        except OSError as exc:  # the user's to fix, not a bug
+            raise InputError(f"cannot write the report: {exc.strerror or exc}", path, option) from None
+        written.append(path)
     return written
 
 
