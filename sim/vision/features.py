@@ -5,7 +5,14 @@ costs ~90 ms on one core, three times the frame budget.  Detecting on the region
 interest (the rough runway localisation) scaled so that its longer side is at most
 ``max_side`` pixels keeps the cost to a few milliseconds, and the sub-pixel keypoints,
 averaged by the homography fit over many matches, still place the landmarks to a
-fraction of a pixel (measured in tests/test_vision_register.py).
+fraction of a pixel (measured in tests/test_vision_register.py).  The region is read from
+the frame at that scale (:mod:`.frame`: a rendered view draws only it).
+
+SIFT remains the largest cost of a registered frame (3-4 ms).  Less resolution was tried
+and measured on the fixed frames of bench/bench_vision.py: a longest side of 240 px made
+no difference (few regions are larger); enlarging small regions less (``min_side`` 100-120,
+``max_scale`` 2-2.5) or two layers per octave lost frames near the threshold (a pose in
+49-51 % of the frames below 50 m against 60 %) and far out.
 """
 
 from __future__ import annotations
@@ -13,6 +20,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from .frame import Frame, as_frame
 
 
 @dataclass(frozen=True)
@@ -52,20 +61,16 @@ def detection_scale(roi: tuple[int, int, int, int], cfg: FeatureConfig = Feature
     return 1.0
 
 
-def detect(image: np.ndarray, roi: tuple[int, int, int, int], cfg: FeatureConfig = FeatureConfig(),
+def detect(image: np.ndarray | Frame, roi: tuple[int, int, int, int], cfg: FeatureConfig = FeatureConfig(),
            scale: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Keypoint pixels (n, 2, full-image coordinates) and descriptors (n, 128) inside ``roi``."""
-    import cv2
-
+    """Keypoint pixels (n, 2, full-image coordinates) and descriptors (n, 128) inside ``roi``
+    of an image or a frame (:mod:`.frame`)."""
     x0, y0, x1, y1 = roi
     if x1 - x0 < 8 or y1 - y0 < 8:
         return np.zeros((0, 2), np.float32), np.zeros((0, 128), np.float32)
-    crop = image[y0:y1, x0:x1]
     if scale is None:
         scale = detection_scale(roi, cfg)
-    if scale != 1.0:
-        interp = cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR
-        crop = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=interp)
+    crop = as_frame(image).region(roi, scale)
     kps, desc = _sift(cfg).detectAndCompute(crop, None)
     if desc is None or not kps:
         return np.zeros((0, 2), np.float32), np.zeros((0, 128), np.float32)
