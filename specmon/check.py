@@ -18,7 +18,8 @@ from . import __version__
 from . import signals as S
 from .aircraft import AircraftProfile, lookup
 from .airspeed import approach_u, wind_components
-from .approach import Segment, WindowGate, estimate_datum, find_approaches, height_unknown, usable
+from .approach import (GO_AROUND_END, Segment, WindowGate, estimate_datum, find_approaches, ground_altitude,
+                       height_unknown, usable, window_too_short)
 from .crosscheck import cross_check
 from .errors import InputError, NoApproachError
 from .glidepath import UNKNOWN as PROFILE_UNKNOWN
@@ -29,8 +30,8 @@ from .runways import Runway, RunwayDatabase
 from .spec import Spec
 from .stl import evaluate_stl
 from .trace import Datum, Finding, Trace
-from .verdict import VSO_UNKNOWN, gap_in_data, gate_in_gap, unseen_start
-from .units import FT
+from .units import FT, KT
+from .verdict import OPEN_END, VSO_UNKNOWN, gap_in_data, gate_in_gap, unseen_start
 
 DEFAULT_GATE_M = 1000 * FT
 
@@ -190,7 +191,8 @@ def _judge_approach(cleaned: Trace, seg: Segment, index: int, runway_source: str
 
 
 def _ground_altitudes(part: Trace, rw: Runway, datum: Datum) -> Trace:
-    """On-ground samples without an altitude (Flightradar24 writes 0 there) sit on the runway."""
+    """On-ground samples without an altitude (Flightradar24 writes 0 there) sit on the runway
+    (:func:`specmon.approach.ground_altitude`)."""
     d = part.data
     if S.ONGROUND not in d.columns or not datum.resolved:
         return part
@@ -201,7 +203,7 @@ def _ground_altitudes(part: Trace, rw: Runway, datum: Datum) -> Trace:
 
     x, _, _ = position(d[S.LAT], d[S.LON], np.zeros(len(d)), rw)
     d = d.copy()
-    d.loc[hole, S.ALT] = rw.elevation_at(x[hole]) - datum.offset_m
+    d.loc[hole, S.ALT] = ground_altitude(x[hole], rw, datum)
     return part.with_(data=d)
 
 
@@ -218,7 +220,7 @@ def _airspeed_basis(framed: Trace, rw: Runway, opts: CheckOptions, notes: list[s
         headwind, crosswind = wind_components(opts.wind, rw)
         basis = "ground speed + wind"
         notes.append(f"Φ1 judged on airspeed: ground speed plus the {headwind:+.1f} m/s headwind component of "
-                     f"the wind {wdir:03.0f}°/{wspd / 0.514444:.0f} kt (crosswind {crosswind:+.1f} m/s)")
+                     f"the wind {wdir:03.0f}°/{wspd / KT:.0f} kt (crosswind {crosswind:+.1f} m/s)")
     airspeed = d[S.AIRSPEED].to_numpy(dtype=float) if S.AIRSPEED in d.columns else np.full(len(d), np.nan)
     measured = np.isfinite(airspeed)
     u = approach_u(d[S.U].to_numpy(dtype=float), airspeed, opts.wind, rw)
@@ -231,9 +233,6 @@ def _airspeed_basis(framed: Trace, rw: Runway, opts: CheckOptions, notes: list[s
         notes.append("Φ1 judged on ground speed (no --wind given): u is the along-approach ground speed")
     d[S.U] = u
     return framed.with_(data=d, airspeed_basis=basis)
-
-
-MIN_WINDOW_SAMPLES = 3
 
 
 def _short_of_the_gate(x: np.ndarray, h: np.ndarray, heights_known: bool) -> str:
@@ -310,10 +309,10 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
         end_text = gate.end_text
     elif seg.outcome == "go-around":
         end = g + int(np.nanargmin(h[g:n_seg]))
-        end_text = "go-around (lowest point; h ≤ h_f never reached)"
+        end_text = GO_AROUND_END
     else:
         end = n_seg - 1
-        end_text = "the data end before h ≤ h_f"
+        end_text = OPEN_END
         open_end = True
     # the window starts where the aircraft last entered the gate before the end: an aircraft
     # that climbs back out (a model's aerobatics, a circuit) restarts its final approach
@@ -323,9 +322,9 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
     win = framed.rows(g, end + 1)
     if not heights_known:
         psi = psi_all[g:end + 1]
-    if len(win) < MIN_WINDOW_SAMPLES:
-        raise InputError(f"the final-approach window ({gate_text} to {end_text}) holds {len(win)} sample(s); "
-                         f"at least {MIN_WINDOW_SAMPLES} are needed", framed.source)
+    too_short = window_too_short(gate_text, end_text, len(win))
+    if too_short:
+        raise InputError(too_short, framed.source)
     wt = win.t
     max_gap = opts.max_gap_s or default_max_gap(framed.t)
     gap_after, reasons = _gaps(wt, win[S.X], known[g:end + 1], max_gap)

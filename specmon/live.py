@@ -26,10 +26,13 @@ holds -- the alignment cone, gate and end (:class:`specmon.approach.Alignment`,
 the reasons (:mod:`specmon.verdict`).  The tests feed every real flight of the repository to
 both, sample by sample.
 
-Staleness: a link silent for ``stale_after_s`` shows as stale; silent for longer than the
-maximum gap, the monitor is told (``mark_gap``), so a verdict is never kept as satisfied
-over data that did not arrive; silent for ``vanish_after_s``, the aircraft is closed and its
-approach reported, so memory stays bounded however many aircraft pass.
+Time is the source's (the vehicle's clock for MAVLink, the receiver's for SBS): the session is
+told the source's time now (``tick``).  Staleness: a link silent for ``stale_after_s`` shows
+as stale, and silent for longer than the maximum gap as such; whether the silence is a gap in
+the data is said by the next sample's own time, as offline (a stalled radio may still deliver
+what it buffered), and an approach that ends in silence ends open, so a verdict is never
+satisfied over data that did not arrive; silent for ``vanish_after_s``, the aircraft is closed
+and its approach reported, so memory stays bounded however many aircraft pass.
 """
 
 from __future__ import annotations
@@ -45,19 +48,19 @@ import pandas as pd
 from . import approach, frame, quality
 from . import signals as S
 from .airspeed import approach_u
-from .approach import Alignment, WindowGate
+from .approach import Alignment, WindowGate, ground_altitude
 from .glidepath import UNKNOWN as PROFILE_UNKNOWN
 from .runways import Runway, haversine_m
 from .spec import Spec
 from .trace import Datum, Trace
 from .units import FT
-from .verdict import SATISFIED, UNKNOWN, VIOLATED, Verdict, gap_in_data, unseen_start
+from .verdict import OPEN_END, SATISFIED, UNKNOWN, VIOLATED, Verdict, gap_in_data, unseen_start
 
 GEODETIC = (S.TIME, S.LAT, S.LON, S.ALT, S.GROUNDSPEED, S.TRACK, S.VERTICAL_RATE, S.ONGROUND)
-SEGMENT_WAIT_S = 120.0  # after the last aligned sample: time to see whether it climbs away
 PARALLEL_GATE_S = 60.0  # after establishment: how long another runway's gate is looked for
 RELEAD_EVERY = 8  # samples between re-choosing the closest runway (a median over the approach)
 PSI = "__psi"  # the sample key of ψ when the window ends by distance (heights unknown)
+NOT_AN_APPROACH = "not an approach"  # the run it established on is level or climbing: offline drops it
 MSL = Datum("msl", 0.0, 0.0, "source altitude is MSL")
 
 
@@ -79,25 +82,34 @@ class LiveConfig:
     after_s: float = 60.0  # samples kept after h ≤ h_f (touchdown, roll-out: the datum)
     max_samples: int = 20_000  # per aircraft; beyond, the approach is closed (memory bound)
 
+
+
+@dataclass(frozen=True)
+class Basis:
+    """How an approach's heights are judged: the datum, the gate and end it allows (by
+    height, or by distance when heights are unknown), and what is unavailable, as offline."""
+
+    datum: Datum
+    gate: WindowGate
+    unavailable: dict
+
+    @classmethod
+    def of(cls, config: LiveConfig, datum: Datum) -> "Basis":
+        known = approach.usable(datum)
+        unavailable = dict(config.unavailable)
+        if not known:
+            unavailable.setdefault(S.H, approach.height_unknown(datum))
+        gate = WindowGate.of(config.values, config.gate_height_m, config.from_x_m, heights_known=known)
+        return cls(datum, gate, unavailable)
+
     @property
     def heights_known(self) -> bool:
-        """A usable datum: heights above the threshold are judged, the window gated by height."""
-        return approach.usable(self.datum)
+        return self.gate.heights_known
 
     @property
-    def h_uncertainty_m(self) -> float:
+    def h_uncertainty(self) -> float:
         """± m of h from the datum, widening h's margins as offline does."""
         return self.datum.uncertainty_m if self.heights_known else 0.0
-
-    def gate(self) -> WindowGate:
-        return WindowGate.of(self.values, self.gate_height_m, self.from_x_m, heights_known=self.heights_known)
-
-    def unknown_signals(self) -> dict[str, str]:
-        """``unavailable``, with h when the datum cannot give heights (as the offline checker)."""
-        out = dict(self.unavailable)
-        if not self.heights_known:
-            out.setdefault(S.H, approach.height_unknown(self.datum))
-        return out
 
 
 # --- events --------------------------------------------------------------------------------
@@ -112,6 +124,18 @@ class Established(Event):
     runway: Runway
     x: float
     h: float
+    basis: "Basis | None" = None  # the datum its heights are judged on (None: as configured)
+
+    @property
+    def heights(self) -> str:
+        """How this approach's heights are judged, for the screen."""
+        b = self.basis
+        if b is None or b.datum.method == "msl":
+            return ""
+        if not b.heights_known:
+            return (f"heights unknown ({b.unavailable.get('h', b.datum.detail)}): Φ5 and Φ undecided, the window "
+                    f"gated by distance ({b.gate.text})")
+        return f"heights on the datum {b.datum.method} {b.datum.offset_m:+.1f} m ± {b.datum.uncertainty_m:.1f} m"
 
 
 @dataclass
@@ -130,7 +154,7 @@ class VerdictChange(Event):
 @dataclass
 class Stale(Event):
     silence_s: float
-    gap_marked: bool
+    gap_marked: bool  # silent for longer than the maximum gap
 
 
 @dataclass
@@ -148,6 +172,7 @@ class Completed(Event):
     samples: pd.DataFrame  # everything kept of this aircraft, geodetic
     counters: dict[str, int]
     window: "WindowSpan | None" = None  # the samples the lead runway's monitor judged
+    not_judged: str = ""  # why the window was not judged (too few samples; then no verdicts)
 
     def trace(self, source: str, fmt: str, alt_datum: str) -> Trace:
         return Trace(self.samples.reset_index(drop=True), source=source, format=fmt,
@@ -205,14 +230,17 @@ class Candidate:
     runway: Runway
     monitor: Any
     alignment: Alignment
+    basis: Basis
     states: dict = field(default_factory=dict)
     window: WindowSpan = field(default_factory=WindowSpan)
+    early: list = field(default_factory=list)  # verdict changes held until the window may be judged
     near_abs_y: list = field(default_factory=list)
     last_abs_y: float = math.inf
     last_frame: tuple[float, float, float] = (math.nan, math.nan, math.nan)  # x, y, h
     min_h: float = math.inf
     done: bool = False  # h ≤ h_f reached: the window has ended
     last_aligned_t: float = -math.inf
+    rows_after: int = 0  # after h ≤ h_f: samples since the last aligned one
     segment_end_t: float | None = None  # no aligned sample for MERGE_GAP_S: the approach is over
     # What the offline window will hold is known only later: it ends at the last sample
     # aligned with the runway (a track that stops or turns away) or, after a go-around, at
@@ -220,23 +248,9 @@ class Candidate:
     # aligned sample, and a later new lowest point — and is then fed; on a steady descent
     # that is at once.  Entries: [item, after it an aligned sample, after it a new minimum].
     pending: list = field(default_factory=list)
-    silence: "_Silence | None" = None  # the gap marked while the link is silent
 
     def score(self) -> float:
         return float(np.median(self.near_abs_y)) if self.near_abs_y else self.last_abs_y
-
-
-@dataclass
-class _Silence:
-    """Where the gap of a silent link was marked: a pending entry, or (None) the monitor."""
-
-    entry: list | None
-
-    def reword(self, reason: str, monitor) -> None:
-        if self.entry is not None:
-            self.entry[0] = reason
-        else:
-            monitor.reword_gap(reason)
 
 
 @dataclass
@@ -256,12 +270,18 @@ class AircraftTrack:
     gap_marked: bool = False
     decided_t: float | None = None
     ground_count: int = 0
-    rearm_t: float = -math.inf
+    # after an approach: its last aligned sample; another approach starts only after more than
+    # MERGE_GAP_S without one (offline: aligned runs closer than that are one approach)
+    aligned_until: float | None = None
     established_t: float = -math.inf
     first_t: float | None = None  # the first sample processed (the track's start)
     relead_count: int = 0
     held: dict | None = None  # the latest sample, until the next says whether it is a spike
     before_held: dict | None = None
+    # cleaned samples without a climb rate, until the next cleaned one gives it (offline: the
+    # derivative of h), and the cleaned sample before them
+    unrated: deque = field(default_factory=deque)
+    last_clean: dict | None = None
     _gap_cache: tuple | None = None
     counters: dict = field(default_factory=lambda: {"samples": 0, "fed": 0, "duplicate": 0, "backwards": 0,
                                                     "stale_position": 0, "spike": 0, "gaps": 0})
@@ -317,8 +337,8 @@ class LiveSession:
         self.tracks: dict[str, AircraftTrack] = {}
         self.clock = -math.inf  # the latest sample time seen (feed time)
         self.counters = {"samples": 0, "established": 0, "completed": 0, "vanished": 0}
-        self.gate = config.gate()
-        self._unavailable = config.unknown_signals()
+        self.basis = Basis.of(config, config.datum)  # lent datums may give a later approach a better one
+        self._lenders: list = []  # DatumSample of judged approaches (specmon.fleet), for lend()
         self._alignments: dict[str, Alignment] = {}
         self._runways: list[Runway] = []
         self._use_runways([config.runway] if config.runway is not None else list(config.runways))
@@ -327,16 +347,34 @@ class LiveSession:
             self._centre = (float(np.mean([r.lat for r in self._runways])),
                             float(np.mean([r.lon for r in self._runways])))
 
-    def _new_monitor(self):
+    def _new_monitor(self, basis: Basis):
         cfg = self.config
-        psi_key = None if self.gate.heights_known else PSI
-        if cfg.h_uncertainty_m or psi_key:
-            return self.monitor_factory(cfg.spec, dict(cfg.values), dict(self._unavailable), cfg.h_uncertainty_m,
+        psi_key = None if basis.heights_known else PSI
+        if basis.h_uncertainty or psi_key:
+            return self.monitor_factory(cfg.spec, dict(cfg.values), dict(basis.unavailable), basis.h_uncertainty,
                                         psi_key)
-        return self.monitor_factory(cfg.spec, dict(cfg.values), dict(self._unavailable))
+        return self.monitor_factory(cfg.spec, dict(cfg.values), dict(basis.unavailable))
 
-    def _candidate(self, rw: Runway) -> Candidate:
-        return Candidate(rw, self._new_monitor(), self._alignments[rw.name])
+    def _candidate(self, rw: Runway, basis: Basis) -> Candidate:
+        return Candidate(rw, self._new_monitor(basis), self._alignments[rw.name], basis)
+
+    def lend(self, datums) -> None:
+        """Datums that judged approaches fixed (:func:`specmon.fleet.datum_samples`): where the
+        configured datum cannot give heights (pressure altitude, no QNH), an approach that
+        starts later near them in space and time borrows theirs, as a fleet run does."""
+        self._lenders.extend(datums)
+
+    def _basis_at(self, key: str, sample: dict) -> Basis:
+        """The basis of an approach starting with ``sample``: the configured datum when usable,
+        else one lent by approaches judged near it (specmon.fleet.lend_datum), else none."""
+        if self.basis.heights_known or not self._lenders:
+            return self.basis
+        from .fleet import DatumSample, lend_datum
+
+        wanting = DatumSample(key, float(sample[S.TIME]), float(sample[S.LAT]), float(sample[S.LON]),
+                              "unresolved", 0.0, math.inf)
+        lent = lend_datum(wanting, self._lenders)
+        return Basis.of(self.config, lent) if lent is not None else self.basis
 
     def _use_runways(self, runways: list[Runway]) -> None:
         self._runways = runways
@@ -366,18 +404,17 @@ class LiveSession:
             tr.stale = False
             events.append(Resumed(key, t, t - tr.last_t))
         # the offline cleaning on the samples held: a repeated or earlier timestamp is dropped
-        backwards, duplicate = quality.out_of_order(np.array([tr.last_t, t]))
-        if backwards[1] or duplicate[1]:
-            tr.counters["backwards" if backwards[1] else "duplicate"] += 1
+        backwards, duplicate = quality.time_fault(t, tr.last_t)
+        if backwards or duplicate:
+            tr.counters["backwards" if backwards else "duplicate"] += 1
             return events
         if math.isfinite(tr.last_t):
             tr.dts.append(t - tr.last_t)
         tr.last_t = t
         lat, lon = _num(sample.get(S.LAT)), _num(sample.get(S.LON))
         previous, tr.prev_latlon = tr.prev_latlon, (lat, lon)
-        stale_pos = previous is not None and bool(quality.stale_positions(
-            np.array([previous[0], lat]), np.array([previous[1], lon]),
-            np.array([math.nan, _num(sample.get(S.GROUNDSPEED))]))[1])
+        stale_pos = previous is not None and bool(quality.repeated_while_moving(
+            lat, lon, previous[0], previous[1], _num(sample.get(S.GROUNDSPEED))))
         if tr.phase == "tracking":
             tr.history.append(sample)
             while tr.history and t - tr.history[0][S.TIME] > self.config.history_s:
@@ -396,15 +433,36 @@ class LiveSession:
             if tr.before_held is not None and _spike(tr.before_held, held, sample):
                 tr.counters["spike"] += 1
             else:
-                events.extend(self._process(tr, held))
+                events.extend(self._cleaned(tr, held))
         tr.before_held = held
         return events
 
+    def _cleaned(self, tr: AircraftTrack, sample: dict | None) -> list[Event]:
+        """The cleaned samples in order.  One without a climb rate (and without body-frame
+        velocities) waits for the next cleaned sample: offline its w is the derivative of h,
+        a central difference between its neighbours (:func:`specmon.frame.derivative`), one-
+        sided at the end of the data (``sample`` None: the end)."""
+        events: list[Event] = []
+        if sample is not None:
+            tr.unrated.append(sample)
+        while tr.unrated:
+            s = tr.unrated[0]
+            if _needs_climb(s):
+                if len(tr.unrated) < 2 and sample is not None:
+                    break
+                after = tr.unrated[1] if len(tr.unrated) > 1 else None
+                s = dict(s, **{_NEIGHBOURS: (tr.last_clean, after)})
+            tr.last_clean = tr.unrated.popleft()
+            events.extend(self._process(tr, s))
+        return events
+
     def _release(self, tr: AircraftTrack) -> list[Event]:
-        """The held sample goes on (the last of a track is never a spike, as offline)."""
+        """The held sample goes on (the last of a track is never a spike, as offline), and the
+        samples waiting for their climb rate with it (the end of the data)."""
         held, tr.held = tr.held, None
         tr.before_held = held if held is not None else tr.before_held
-        return self._process(tr, held) if held is not None else []
+        events = self._cleaned(tr, held) if held is not None else []
+        return events + self._cleaned(tr, None)
 
     def _process(self, tr: AircraftTrack, sample: dict) -> list[Event]:
         events: list[Event] = []
@@ -412,7 +470,12 @@ class LiveSession:
         if tr.first_t is None:
             tr.first_t = t
         if tr.phase == "tracking":
-            if t >= tr.rearm_t:
+            if tr.aligned_until is not None:
+                if self._aligned_any(sample):
+                    tr.aligned_until = t
+                elif t - tr.aligned_until > approach.MERGE_GAP_S:
+                    tr.aligned_until = None  # it has left the last approach: ready for another
+            if tr.aligned_until is None:
                 est = self._establish(tr, sample)
                 if est is not None:
                     events.append(est)
@@ -426,19 +489,35 @@ class LiveSession:
             events.append(self._complete(tr, "memory bound reached", open_end=True))
         return events
 
-    def _frame(self, sample: dict, rw: Runway) -> tuple[float, float, float]:
-        alt = _num(sample.get(S.ALT)) + self.config.datum.offset_m
-        x, y, h = frame.position(sample[S.LAT], sample[S.LON], alt, rw)
+    def _frame(self, sample: dict, rw: Runway, basis: Basis) -> tuple[float, float, float]:
+        datum = basis.datum
+        alt = _num(sample.get(S.ALT))
+        x, y, h = frame.position(sample[S.LAT], sample[S.LON], alt + datum.offset_m, rw)
+        if math.isnan(alt) and datum.resolved and _truthy(sample.get(S.ONGROUND)):
+            h = ground_altitude(x, rw, datum) + datum.offset_m - rw.elevation_m  # on the runway, as offline
         return float(x), float(y), float(h)
 
-    def _aligned(self, sample: dict, rw: Runway) -> tuple[bool, float, float, float]:
+    def _aligned(self, sample: dict, rw: Runway, basis: Basis) -> tuple[bool, float, float, float]:
         """On final to ``rw`` before its threshold (the offline cone, heading and height)."""
         alignment = self._alignments[rw.name]
         if self._clearly_outside(sample, alignment):
             return False, math.nan, math.nan, math.nan
-        x, y, h = self._frame(sample, rw)
+        x, y, h = self._frame(sample, rw, basis)
         rel = alignment.relative(_num(sample.get(S.TRACK)))
         return bool(x > 0.0 and alignment.on_final(x, y, h, rel)), x, y, h
+
+    def _aligned_any(self, sample: dict) -> bool:
+        """Aligned with any runway (:meth:`Alignment.aligned`, on the runway too)."""
+        trk = _num(sample.get(S.TRACK))
+        for rw in self._runways:
+            alignment = self._alignments[rw.name]
+            rel = alignment.relative(trk)
+            if not (alignment.heading_along(rel) or abs(rel) < approach.ON_RUNWAY_HEADING_DEG):
+                continue
+            x, y, h = self._frame(sample, rw, self.basis)
+            if alignment.aligned(x, y, h, rel):
+                return True
+        return False
 
     def _establish(self, tr: AircraftTrack, sample: dict) -> Established | None:
         if not self._runways or _truthy(sample.get(S.ONGROUND)):
@@ -448,14 +527,15 @@ class LiveSession:
             # cheap test first: 200 aircraft at 3 messages/s, most far from the airport
             if float(haversine_m(lat, lon, *self._centre)) > approach.MAX_APPROACH_X_M + 5000:
                 return None
-        found = self._gated(sample, exclude=set())
+        basis = self._basis_at(tr.key, sample)
+        found = self._gated(sample, exclude=set(), basis=basis)
         if not found:
             return None
         found.sort(key=lambda f: f[0])
-        tr.candidates = [self._candidate(rw) for _, rw, _, _ in found]
+        tr.candidates = [self._candidate(rw, basis) for _, rw, _, _ in found]
         if float(sample[S.TIME]) == tr.first_t:  # its first sample already inside the window (offline: open_start)
             for c, (_, _, x, h) in zip(tr.candidates, found):
-                c.monitor.mark_unseen_start(unseen_start(x, h if self.gate.heights_known else None))
+                c.monitor.mark_unseen_start(unseen_start(x, h if basis.heights_known else None))
         tr.lead = tr.candidates[0]
         tr.phase = "established"
         tr.established_t = float(sample[S.TIME])
@@ -463,7 +543,7 @@ class LiveSession:
         tr.gap_marked = False
         self.counters["established"] += 1
         _, rw, x, h = found[0]
-        return Established(tr.key, float(sample[S.TIME]), rw, x, h)
+        return Established(tr.key, float(sample[S.TIME]), rw, x, h, basis)
 
     @staticmethod
     def _clearly_outside(sample: dict, alignment: Alignment) -> bool:
@@ -485,7 +565,7 @@ class LiveSession:
             return True
         return abs(y) > alignment.cone(x) + slack
 
-    def _gated(self, sample: dict, exclude) -> list[tuple[float, Runway, float, float]]:
+    def _gated(self, sample: dict, exclude, basis: Basis) -> list[tuple[float, Runway, float, float]]:
         """(|y|, runway, x, h) of each runway this sample is aligned with and past the gate of."""
         trk = _num(sample.get(S.TRACK))
         found = []
@@ -495,34 +575,50 @@ class LiveSession:
             alignment = self._alignments[rw.name]
             if not alignment.heading_along(alignment.relative(trk)):
                 continue  # the cheapest test first
-            ok, x, y, h = self._aligned(sample, rw)
-            if ok and self.gate.inside(x, h):
+            ok, x, y, h = self._aligned(sample, rw, basis)
+            if ok and basis.gate.inside(x, h):
                 found.append((abs(y), rw, x, h))
         return found
 
-    def frame_sample(self, sample: dict, rw: Runway) -> dict:
+    def frame_sample(self, sample: dict, rw: Runway, basis: Basis | None = None) -> dict:
         """The runway-frame sample the monitor sees, as :meth:`Trace.in_frame` computes it,
         with u for Φ1 by the airspeed basis (:mod:`specmon.airspeed`)."""
-        x, y, h = self._frame(sample, rw)
+        basis = basis or self.basis
+        x, y, h = self._frame(sample, rw, basis)
         if S.BODY_U in sample:  # the paper's u, v, w: body frame, where the attitude is known
             u, v, w = _num(sample[S.BODY_U]), _num(sample.get(S.BODY_V)), _num(sample.get(S.BODY_W))
         else:
             gs, trk = _num(sample.get(S.GROUNDSPEED)), _num(sample.get(S.TRACK))
             climb = _num(sample.get(S.VERTICAL_RATE))
+            if math.isnan(climb) and _NEIGHBOURS in sample:  # as Trace.in_frame: the derivative of h
+                climb = self._climb(sample, h, rw, basis)
             u, v, w = (float(a) for a in frame.ground_velocity(gs, trk, climb, rw))
             u = float(approach_u(u, _num(sample.get(S.AIRSPEED)), self.config.wind, rw))
-        out = {k: val for k, val in sample.items() if k not in GEODETIC or k == S.TIME}
+        out = {k: val for k, val in sample.items() if (k not in GEODETIC or k == S.TIME) and k != _NEIGHBOURS}
         out.update({S.TIME: float(sample[S.TIME]), S.X: x, S.Y: y, S.H: h, S.U: u, S.V: v, S.W: w})
-        if not self.gate.heights_known:
-            out[PSI] = float(self.gate.psi(x))  # the window ends by distance, as offline
+        if not basis.heights_known:
+            out[PSI] = float(basis.gate.psi(x))  # the window ends by distance, as offline
         return out
+
+    def _climb(self, sample: dict, h: float, rw: Runway, basis: Basis) -> float:
+        """dh/dt at ``sample`` from its cleaned neighbours, as :func:`specmon.frame.derivative`
+        computes it on the offline trace (central inside, one-sided at an end)."""
+        before, after = sample[_NEIGHBOURS]
+        rows = [r for r in (before, after) if r is not None]
+        if not rows:
+            return math.nan
+        t = [float(r[S.TIME]) for r in rows]
+        hs = [self._frame(r, rw, basis)[2] for r in rows]
+        at = 1 if before is not None else 0  # the sample's place among its neighbours
+        t.insert(at, float(sample[S.TIME]))
+        hs.insert(at, h)
+        return float(frame.derivative(np.array(t), np.array(hs))[at])
 
     def _feed(self, tr: AircraftTrack, sample: dict) -> list[Event]:
         events: list[Event] = []
         t = float(sample[S.TIME])
         prev = tr.last_fed_t
-        silence_ended = tr.gap_marked
-        gap = prev is not None and t - prev > tr.max_gap(self.config) and not tr.gap_marked
+        gap = prev is not None and t - prev > tr.max_gap(self.config)
         if gap:
             tr.counters["gaps"] += 1
         tr.gap_marked = False
@@ -530,19 +626,16 @@ class LiveSession:
         tr.counters["fed"] += 1
         if len(tr.candidates) < len(self._runways) and t - tr.established_t < PARALLEL_GATE_S:
             # a parallel runway's gate may come a few samples later (its threshold is higher)
-            for _, rw, _, _ in self._gated(sample, exclude={c.runway.name for c in tr.candidates}):
-                tr.candidates.append(self._candidate(rw))
+            basis = tr.lead.basis
+            for _, rw, _, _ in self._gated(sample, exclude={c.runway.name for c in tr.candidates}, basis=basis):
+                tr.candidates.append(self._candidate(rw, basis))
         trk = _num(sample.get(S.TRACK))
         for c in tr.candidates:
-            fs = self.frame_sample(sample, c.runway)
+            fs = self.frame_sample(sample, c.runway, c.basis)
             prev_x = c.last_frame[0]
             self._track_y(c, fs)
             if c.done or c.segment_end_t is not None:
                 continue
-            if silence_ended and c.silence is not None:
-                # the link's silence, marked when it began, is now a gap of known length
-                c.silence.reword(gap_in_data(t - prev, prev_x), c.monitor)
-            c.silence = None
             if gap and (c.pending or c.window.samples):  # offline: only gaps within the window
                 c.pending.append([gap_in_data(t - prev, prev_x), False, False])
             c.pending.append([fs, False, False])
@@ -557,7 +650,7 @@ class LiveSession:
                 c.min_h = h
                 for e in c.pending:
                     e[2] = True
-            ended = bool(self.gate.at_end(x, h))
+            ended = bool(c.basis.gate.at_end(x, h))
             if ended:  # the window's end, aligned or not (as offline)
                 for e in c.pending:
                     e[1] = e[2] = True
@@ -575,9 +668,15 @@ class LiveSession:
         elif approach.climbed_away(h, lead.min_h) or h > approach.MAX_APPROACH_H_M:
             # climbing away well above the lowest point: a go-around, the window ends there
             events.append(self._complete(tr, "go-around", open_end=False))
-        elif lead.segment_end_t is not None and t - lead.segment_end_t > SEGMENT_WAIT_S:
-            # left the approach without climbing away: judged up to its last aligned sample
-            events.append(self._complete(tr, "left the approach", open_end=True))
+        elif lead.segment_end_t is not None and self._gated(sample, exclude=set(),
+                                                            basis=self._basis_at(tr.key, sample)):
+            # left the approach without climbing away (so far), and now on another one: the
+            # first is judged up to its last aligned sample, as a track that stops there.
+            # Until then it may still climb away (offline: anywhere in the rest of the track)
+            events.append(self._complete(tr, "left the approach", open_end=True, rearm=False))
+            est = self._establish(tr, sample)
+            if est is not None:
+                events += [est] + self._feed(tr, sample)
         return events
 
     def _commit(self, tr: AircraftTrack, c: Candidate, ready) -> list[Event]:
@@ -595,14 +694,19 @@ class LiveSession:
             if isinstance(item, str):
                 if c.window.samples:  # a gap before the window's first sample is not in it
                     c.monitor.mark_gap(item)
-            elif not self.gate.inside(item[S.X], item[S.H]):
+            elif not c.basis.gate.inside(item[S.X], item[S.H]):
                 if c.window.samples:
-                    c.monitor, c.window, c.states = self._new_monitor(), WindowSpan(), {}
+                    c.monitor, c.window, c.states, c.early = self._new_monitor(c.basis), WindowSpan(), {}, []
                     if c is tr.lead:
                         events.append(WindowRestarted(tr.key, item[S.TIME], c.runway, item[S.X], item[S.H]))
             else:
                 c.window.add(item[S.TIME])
-                events.extend(self._changes(tr, c, c.monitor.update(item)))
+                changes = self._changes(tr, c, c.monitor.update(item))
+                if c.window.samples < approach.MIN_WINDOW_SAMPLES:
+                    c.early.extend(changes)  # a shorter window is not judged (offline neither)
+                else:
+                    events.extend(c.early + changes)
+                    c.early = []
         del c.pending[:n]
         return events
 
@@ -625,7 +729,7 @@ class LiveSession:
             return []
         tr.lead = best
         x, _, h = best.last_frame
-        events: list[Event] = [Established(tr.key, t, best.runway, x, h)]
+        events: list[Event] = [Established(tr.key, t, best.runway, x, h, best.basis)]
         for sid, (st, lo, hi) in best.states.items():
             if st != UNKNOWN:  # what is already decided on the runway now judged
                 events.append(VerdictChange(tr.key, t, sid, self._name(sid), UNKNOWN, st, x, h, math.nan, lo, hi))
@@ -652,16 +756,32 @@ class LiveSession:
         return sid
 
     def _after(self, tr: AircraftTrack, sample: dict) -> Completed | None:
-        """After h ≤ h_f: keep the touchdown and roll-out (the offline datum needs them)."""
+        """After h ≤ h_f: keep the touchdown and roll-out.  With the datum given (MSL, QNH) the
+        approach is over once on the ground and slow; when the datum is to come from the
+        touchdown, the offline checker looks past the approach's last aligned sample (on-ground
+        samples DATUM_ROWS_AFTER rows on, stale altitudes STALE_AFTER_S on), and so does this,
+        so that the report of the recording is the one `specmon check` gives."""
+        t = float(sample[S.TIME])
         for c in tr.candidates:
-            self._track_y(c, self.frame_sample(sample, c.runway))
-        self._relead(tr, float(sample[S.TIME]))
+            fs = self.frame_sample(sample, c.runway, c.basis)
+            self._track_y(c, fs)
+            if c.alignment.aligned(fs[S.X], fs[S.Y], fs[S.H], c.alignment.relative(_num(sample.get(S.TRACK)))):
+                c.last_aligned_t, c.rows_after = t, 0
+            else:
+                c.rows_after += 1
+        self._relead(tr, t)
         if _truthy(sample.get(S.ONGROUND)):
             tr.ground_count += 1
-        t = float(sample[S.TIME])
         slow = _num(sample.get(S.GROUNDSPEED)) < 15.0
-        if tr.ground_count >= 10 or slow or t - tr.decided_t > self.config.after_s:
-            return self._complete(tr, "landed" if (tr.ground_count or slow) else "h ≤ h_f", open_end=False)
+        reason = "landed" if (tr.ground_count or slow) else "h ≤ h_f"
+        if self.basis.heights_known:
+            if tr.ground_count >= 10 or slow or t - tr.decided_t > self.config.after_s:
+                return self._complete(tr, reason, open_end=False)
+            return None
+        lead = tr.lead
+        looked = lead.rows_after > approach.DATUM_ROWS_AFTER and t - lead.last_aligned_t > approach.STALE_AFTER_S
+        if looked or t - tr.decided_t > max(self.config.after_s, 5 * approach.STALE_AFTER_S):
+            return self._complete(tr, reason, open_end=False)
         return None
 
     # --- time passing -----------------------------------------------------------------------
@@ -682,20 +802,9 @@ class LiveSession:
                 if tr.phase == "established":
                     gap = silence > tr.max_gap(self.config)
                     if gap and not tr.gap_marked:
-                        # the link went quiet: what it did not say is unknown, at once
-                        # (reworded as the offline gap when the link speaks again: its length known)
-                        reason = f"link silent for more than {tr.max_gap(self.config):.1f} s"
-                        for c in tr.candidates:
-                            if c.done or c.segment_end_t is not None:
-                                continue
-                            if c.pending:
-                                entry = [reason, False, False]
-                                c.pending.append(entry)
-                                c.silence = _Silence(entry)
-                            elif c.window.samples:
-                                c.monitor.mark_gap(reason)
-                                c.silence = _Silence(None)
-                        tr.counters["gaps"] += 1
+                        # silent past the maximum gap: said on screen at once; whether it is a gap
+                        # in the data is for the next sample's own time to say (a stalled radio
+                        # may deliver what it buffered), and an end without one is an open end
                         tr.gap_marked = True
                         events.append(Stale(key, now, silence, True))
                         tr.stale = True
@@ -717,13 +826,13 @@ class LiveSession:
                 events.append(self._complete(tr, "closed", open_end=tr.phase == "established"))
         return events
 
-    def _complete(self, tr: AircraftTrack, reason: str, open_end: bool) -> Completed:
+    def _complete(self, tr: AircraftTrack, reason: str, open_end: bool, rearm: bool = True) -> Completed:
+        """The end of an approach: its verdicts, and the track ready for another one (after
+        ``rearm``: not before it has left this one)."""
         self._relead(tr, tr.last_t, force=True)  # the runway the whole approach fits best
         verdicts: list[Verdict] = []
+        not_judged = ""
         for c in tr.candidates:
-            if c.silence is not None:  # silent to the end: the data end there, offline no gap
-                c.silence.reword("", c.monitor)
-                c.silence = None
             if reason == "go-around":
                 c.pending.clear()  # after the lowest point: not in the window
             else:
@@ -732,23 +841,27 @@ class LiveSession:
                 c.pending.clear()
             v = c.monitor.finish(open_end and not c.done)
             if c is tr.lead:
-                verdicts = v
+                gate = c.basis.gate
+                end = gate.end_text if c.done else approach.GO_AROUND_END if reason == "go-around" else OPEN_END
+                not_judged = approach.window_too_short(gate.text, end, c.window.samples) or ""
+                verdicts = [] if not_judged else v
         samples = tr.all_samples()
         profile = self._profile(tr, samples)
         if profile is not None and profile.kind == PROFILE_UNKNOWN:  # as offline: it may be a level pass
-            reason, verdicts = f"not judged: it may be no approach: {profile.describe()}", []
+            not_judged, verdicts = f"it may be no approach: {profile.describe()}", []
         elif profile is not None and not profile.is_approach:
             # the offline rule on the run it established on: level or climbing along the axis
-            reason, verdicts = f"not an approach: {profile.describe()}", []
+            not_judged, verdicts = f"{NOT_AN_APPROACH}: {profile.describe()}", []
+        last_aligned = max((c.last_aligned_t for c in tr.candidates), default=tr.last_t)
         done = Completed(tr.key, tr.last_t, reason, tr.label, dict(tr.aircraft), tr.runway, verdicts,
-                         samples, dict(tr.counters), tr.lead.window if tr.lead else None)
+                         samples, dict(tr.counters), tr.lead.window if tr.lead else None, not_judged)
         self.counters["completed"] += 1
         # start over: the aircraft may fly another approach; not before it has left this one
         tr.history = deque()
         tr.approach = []
         tr.phase, tr.candidates, tr.lead = "tracking", [], None
         tr.decided_t, tr.ground_count, tr.stale, tr.gap_marked = None, 0, False, False
-        tr.rearm_t = tr.last_t + 120.0
+        tr.aligned_until = last_aligned if rearm else None
         return done
 
     def _profile(self, tr: AircraftTrack, samples: pd.DataFrame):
@@ -765,7 +878,7 @@ class LiveSession:
         cols = {k: v[keep] for k, v in cols.items()}
         onground = (samples[S.ONGROUND].map(_truthy).to_numpy(bool) if S.ONGROUND in samples
                     else np.zeros(len(samples), bool))
-        alt = cols[S.ALT] + self.config.datum.offset_m
+        alt = cols[S.ALT] + lead.basis.datum.offset_m
         x, y, h = frame.position(cols[S.LAT], cols[S.LON], alt, lead.runway)
         aligned = lead.alignment.aligned(x, y, h, lead.alignment.relative(cols[S.TRACK]))
         t = cols[S.TIME]
@@ -781,11 +894,23 @@ class LiveSession:
         return [tr for tr in self.tracks.values() if tr.phase != "tracking"]
 
 
+_NEIGHBOURS = "__neighbours"  # a sample's cleaned neighbours, for its climb rate (not a signal)
+
+
+def _needs_climb(sample: dict) -> bool:
+    return S.BODY_U not in sample and math.isnan(_num(sample.get(S.VERTICAL_RATE)))
+
+
 def _spike(before: dict, sample: dict, after: dict) -> bool:
-    """:func:`specmon.quality.spikes` on three consecutive samples: is the middle one a spike?"""
-    rows = (before, sample, after)
-    t, lat, lon, alt = (np.array([_num(r.get(k)) for r in rows]) for k in (S.TIME, S.LAT, S.LON, S.ALT))
-    return bool(quality.spikes(t, lat, lon, alt)[1])
+    """As :func:`specmon.quality.spikes`: the links to both neighbours are impossible steps."""
+    return _impossible(before, sample) and _impossible(sample, after)
+
+
+def _impossible(a: dict, b: dict) -> bool:
+    """:func:`specmon.quality.impossible_step` from ``a`` to ``b`` (later: times are in order)."""
+    dist = haversine_m(_num(a.get(S.LAT)), _num(a.get(S.LON)), _num(b.get(S.LAT)), _num(b.get(S.LON)))
+    dt = float(b[S.TIME]) - float(a[S.TIME])
+    return bool(quality.impossible_step(dt, dist, _num(b.get(S.ALT)) - _num(a.get(S.ALT))))
 
 
 def _num(v) -> float:
