@@ -67,14 +67,29 @@ def check_traces(traces: list[Trace], opts: CheckOptions) -> list[FlightResult]:
     return results
 
 
+@dataclass
+class Prepared:
+    """A track cleaned and cut into its approaches: what a datum lent later by other flights
+    does not change, so that a flight judged again with one (a fleet run) skips this part."""
+
+    trace: Trace  # as given
+    cleaned: Trace
+    segments: list[Segment]
+    runway_source: str
+
+
 def check_trace(trace: Trace, opts: CheckOptions, stages: dict[str, float] | None = None) -> FlightResult:
     """Judge every approach in one aircraft's track; bad input raises InputError.
 
     ``stages``, when given, gets the seconds spent cleaning and finding the approaches added
     to its ``"segmentation"`` (a fleet run reports where its time goes)."""
+    return judge_prepared(prepare(trace, opts, stages), opts)
+
+
+def prepare(trace: Trace, opts: CheckOptions, stages: dict[str, float] | None = None) -> Prepared:
+    """The track cleaned, cross-checked and cut into approaches (``opts.datum_hint`` plays no
+    part here); bad input raises InputError."""
     t0 = time.perf_counter()
-    result = FlightResult(trace.source, trace.label, trace.format, dict(trace.aircraft),
-                          spec_name=opts.spec.name, tool_version=__version__)
     if trace.meta.get("error"):  # the reader found this aircraft's data unusable (and said why)
         raise InputError(str(trace.meta["error"]))
     if len(trace) == 0:
@@ -90,7 +105,6 @@ def check_trace(trace: Trace, opts: CheckOptions, stages: dict[str, float] | Non
     cleaned = clean(trace)
     if trace.meta.get("adsb"):  # velocity reported apart from the position: each can contradict the other
         cleaned = cross_check(cleaned)
-    result.quality = list(cleaned.quality)
     if trace.in_runway_frame and trace.runway is not None and opts.runway is None:
         segments = [Segment(trace.runway, 0, len(cleaned) - 1, cleaned.meta.get("outcome", "landed"), 0.0, 0)]
         runway_source = f"trace file ({trace.runway.source})"
@@ -107,14 +121,23 @@ def check_trace(trace: Trace, opts: CheckOptions, stages: dict[str, float] | Non
         runway_source = opts.runway_source or ("detected from the track" if opts.runway is None else "given")
     if stages is not None:
         stages["segmentation"] = stages.get("segmentation", 0.0) + time.perf_counter() - t0
+    return Prepared(trace, cleaned, segments, runway_source)
+
+
+def judge_prepared(prepared: Prepared, opts: CheckOptions) -> FlightResult:
+    """Every approach of a prepared track judged (datum, frame, window, specifications)."""
+    trace, cleaned, segments = prepared.trace, prepared.cleaned, prepared.segments
+    result = FlightResult(trace.source, trace.label, trace.format, dict(trace.aircraft),
+                          spec_name=opts.spec.name, tool_version=__version__)
+    result.quality = list(cleaned.quality)
     skipped = []
     for k, seg in enumerate(segments):
         # an approach's aftermath (up to 60 samples past it) never reaches into the next one:
         # no two approaches are judged on the same samples
         last = segments[k + 1].start - 1 if k + 1 < len(segments) else len(cleaned) - 1
         try:
-            result.approaches.append(_judge_approach(cleaned, seg, len(result.approaches) + 1, runway_source, opts,
-                                                     last))
+            result.approaches.append(_judge_approach(cleaned, seg, len(result.approaches) + 1,
+                                                     prepared.runway_source, opts, last))
         except InputError as exc:  # one approach that cannot be judged does not hide the others
             if str(exc.source or "").startswith(opts.spec.path):
                 raise  # the specification file's problem (with these data), not this approach's

@@ -305,7 +305,9 @@ def _iso(t: float) -> str:
 # --- a fleet run -------------------------------------------------------------------------------
 @dataclass
 class Judged:
-    """What a worker sends back for one flight: rows, not traces (they stay where they were cut)."""
+    """What a worker sends back for one flight: rows, not traces (they stay where they were cut),
+    and, for a flight whose datum is unresolved, its prepared track (:class:`specmon.check.Prepared`:
+    cleaned and cut into approaches), so that judging it again with a lent datum skips that part."""
 
     flight_id: str
     flight: dict  # the flights table's row
@@ -313,16 +315,18 @@ class Judged:
     datum: list[DatumSample]
     needs_datum: bool
     seconds: dict[str, float] = field(default_factory=dict)
+    prepared: object | None = None  # specmon.check.Prepared, only when needs_datum
 
 
-def judge_flights(traces: list, opts, hints: dict[str, Datum] | None = None) -> list[Judged]:
-    """Judge a batch of flights (a worker's task: local process or Dask); ``hints``: the datum
-    lent to a flight, by flight id."""
-    from .check import check_trace
+def judge_flights(items: list, opts, hints: dict[str, Datum] | None = None) -> list[Judged]:
+    """Judge a batch of flights (a worker's task: local process or Dask): traces, or (with
+    ``hints``, the datum lent to a flight by flight id) the prepared tracks of flights judged
+    before."""
+    from .check import Prepared, judge_prepared, prepare
     from .results_table import approach_rows, flight_row
 
     out = []
-    for item in traces:
+    for item in items:
         stages: dict[str, float] = {}
         t0 = time.perf_counter()
         if isinstance(item, tuple):  # (flight id, trace, the reader's error)
@@ -330,20 +334,25 @@ def judge_flights(traces: list, opts, hints: dict[str, Datum] | None = None) -> 
             result = FlightResult(trace.source, trace.label, trace.format, dict(trace.aircraft), error=error.one_line())
             out.append(Judged(flight_id, flight_row(flight_id, trace, result), [], [], False))
             continue
-        trace = item
+        prepared = item if isinstance(item, Prepared) else None
+        trace = prepared.trace if prepared is not None else item
         flight_id = trace.meta.get("flight_id", trace.label)
         no_approach = False
         hint = (hints or {}).get(flight_id)
+        judging = replace(opts, datum_hint=hint) if hint is not None else opts
         try:
-            result = check_trace(trace, replace(opts, datum_hint=hint) if hint is not None else opts, stages=stages)
+            if prepared is None:
+                prepared = prepare(trace, judging, stages=stages)
+            result = judge_prepared(prepared, judging)
         except InputError as exc:
             no_approach = isinstance(exc, NoApproachError)
             result = FlightResult(trace.source, trace.label, trace.format, dict(trace.aircraft),
                                   error=exc.one_line())
         stages["monitoring"] = time.perf_counter() - t0 - stages.get("segmentation", 0.0)
+        wants = result.judged and needs_datum(result)
         out.append(Judged(flight_id, flight_row(flight_id, trace, result, no_approach),
-                          approach_rows(result, flight_id, trace),
-                          datum_samples(result), result.judged and needs_datum(result), stages))
+                          approach_rows(result, flight_id, trace), datum_samples(result), wants, stages,
+                          prepared if wants and hint is None else None))
     return out
 
 
@@ -380,8 +389,8 @@ def run_fleet(batches: Iterator[Batch], cutter: FlightCutter, opts, submit: Call
     done = done or set()
     progress = FleetProgress()
     store: deque[DatumSample] = deque(s for s in lenders if s.lends)
-    pending: list[tuple[Trace, Judged]] = []  # waiting for their neighbours' datum
-    lending: list[tuple[Trace, Judged, Datum]] = []  # their datum found: to be judged again
+    pending: list[Judged] = []  # waiting for their neighbours' datum (each holds its prepared track)
+    lending: list[tuple[Judged, Datum]] = []  # their datum found: to be judged again
     queue: deque = deque()  # (future, [(trace, first time)])
     batch: list = []
 
@@ -408,42 +417,43 @@ def run_fleet(batches: Iterator[Batch], cutter: FlightCutter, opts, submit: Call
 
     def horizon() -> float:
         """Every flight starting before this has been judged."""
-        waiting = (t for _, items, _ in queue for _, t in items)
+        waiting = (t for _, items, _ in queue for t in items)
         return min(cutter.open_since, min(waiting, default=math.inf), min((t for _, t in batch), default=math.inf))
 
     def settle(final: bool = False) -> None:
         """Lend datums to the waiting flights whose neighbours are all judged."""
         h = horizon()
         keep = []
-        for trace, j in pending:
+        for j in pending:
             mine = [s for s in j.datum if s.method == "unresolved"]
             t0 = mine[0].t_start if mine else -math.inf
             if not final and t0 + NEIGHBOUR_WINDOW_S >= h:
-                keep.append((trace, j))
+                keep.append(j)
                 continue
             hint = lend_datum(mine[0], store) if mine else None
             if hint is None:
+                j.prepared = None  # final as it is: its prepared track is not needed again
                 emit(j)
             else:  # judged again with the neighbours' datum, on the workers like the first time
-                lending.append((trace, j, hint))
+                lending.append((j, hint))
         pending[:] = keep
         while lending:
             chunk, lending[:] = lending[:batch_flights], lending[batch_flights:]
             while len(queue) >= in_flight:
                 collect(block=True)
-            items = [(tr, math.inf) for tr, _, _ in chunk]  # lend to nobody: no wait for them
-            hints = {j.flight_id: hint for _, j, hint in chunk}
-            queue.append((submit(judge_flights, [tr for tr, _, _ in chunk], hints), items,
-                          {j.flight_id: j.seconds for _, j, _ in chunk}))
+            items = [math.inf] * len(chunk)  # lend to nobody: no wait for them
+            hints = {j.flight_id: hint for j, hint in chunk}
+            queue.append((submit(judge_flights, [j.prepared for j, _ in chunk], hints), items,
+                          {j.flight_id: j.seconds for j, _ in chunk}))
         # datums older than any flight that may still borrow one are not needed again
-        oldest = min([h, *(s.t_start for _, j in pending for s in j.datum)])
+        oldest = min([h, *(s.t_start for j in pending for s in j.datum)])
         while store and store[0].t_start < oldest - 2 * NEIGHBOUR_WINDOW_S:
             store.popleft()
 
     def collect(block: bool) -> None:
         while queue and (block or queue[0][0].done()):
             future, items, first = queue.popleft()
-            for (trace, _), j in zip(items, future.result()):
+            for j in future.result():
                 if first is not None:  # judged again with a lent datum: final
                     progress.lent += 1
                     before = first.get(j.flight_id, {})
@@ -452,7 +462,7 @@ def run_fleet(batches: Iterator[Batch], cutter: FlightCutter, opts, submit: Call
                     continue
                 store.extend(s for s in j.datum if s.lends)
                 if j.needs_datum:
-                    pending.append((trace, j))
+                    pending.append(j)
                 else:
                     emit(j)
             if block:
@@ -465,7 +475,7 @@ def run_fleet(batches: Iterator[Batch], cutter: FlightCutter, opts, submit: Call
         while len(queue) >= in_flight:
             collect(block=True)
         items, batch = batch, []
-        queue.append((submit(judge_flights, [tr for tr, _ in items], None), items, None))
+        queue.append((submit(judge_flights, [tr for tr, _ in items], None), [t for _, t in items], None))
 
     def cut() -> Iterator[list]:
         """The cutter's flights per batch; the time spent reading and cutting, each counted."""
