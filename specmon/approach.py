@@ -20,7 +20,7 @@ them on a track's arrays, the live session (:mod:`specmon.live`) on each sample 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -65,8 +65,10 @@ class Segment:
 
 
 @dataclass
-class _Track:
-    """The columns detection reads, as numpy arrays taken once per track (not per runway)."""
+class TrackArrays:
+    """The columns detection reads, as numpy arrays taken once per track (not per runway), and
+    the track in each runway's frame as first asked for (a track is tried against every runway
+    near it, then its approach is framed, its datum estimated and its outcome told)."""
 
     t: np.ndarray
     lat: np.ndarray
@@ -75,17 +77,32 @@ class _Track:
     track: np.ndarray | None  # deg true, None when the source has no usable track
     onground: np.ndarray  # bool
     groundspeed: np.ndarray  # m/s, NaN when unknown
+    positions: frame.Positions | None = None
+    _frames: dict = field(default_factory=dict, repr=False)
 
     @classmethod
-    def of(cls, trace: Trace) -> "_Track":
+    def of(cls, trace: Trace) -> "TrackArrays":
         d = trace.data
         n = len(d)
-        track = d[S.TRACK].to_numpy(dtype=float) if S.TRACK in d.columns else None
+        present = set(d.columns)  # one look at the column index (a pandas membership test costs µs)
+        track = d[S.TRACK].to_numpy(dtype=float) if S.TRACK in present else None
         if track is not None and np.isnan(track).all():
             track = None
-        return cls(trace.t, d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float), d[S.ALT].to_numpy(float),
-                   track, d[S.ONGROUND].to_numpy(dtype=float) > 0.5 if S.ONGROUND in d.columns else np.zeros(n, bool),
-                   d[S.GROUNDSPEED].to_numpy(float) if S.GROUNDSPEED in d.columns else np.full(n, np.nan))
+        lat, lon = d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float)
+        return cls(trace.t, lat, lon, d[S.ALT].to_numpy(float), track,
+                   d[S.ONGROUND].to_numpy(dtype=float) > 0.5 if S.ONGROUND in present else np.zeros(n, bool),
+                   d[S.GROUNDSPEED].to_numpy(float) if S.GROUNDSPEED in present else np.full(n, np.nan),
+                   frame.Positions.of(lat, lon))
+
+    def __getstate__(self) -> dict:  # the frames are a cache: recomputed where they are needed
+        return {**self.__dict__, "_frames": {}}
+
+    def xy(self, runway: Runway) -> tuple[np.ndarray, np.ndarray]:
+        """x and y in ``runway``'s frame (:func:`specmon.frame.position`'s)."""
+        key = id(runway)
+        if key not in self._frames:
+            self._frames[key] = (runway, *self.positions.xy(runway))  # the runway kept: its id stays its own
+        return self._frames[key][1:]
 
 
 @dataclass(frozen=True)
@@ -136,7 +153,7 @@ class Alignment:
         return self.on_final(x, y, h, rel) | self.on_runway(x, y, rel)
 
 
-def _relative_track(tr: _Track, alignment: Alignment, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def _relative_track(tr: TrackArrays, alignment: Alignment, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     # heading from successive positions in the frame: where the source has no track, or where
     # its track is unknown (the cross-check found it contradicting the positions)
     dx, dy = np.gradient(-x), np.gradient(y)
@@ -147,14 +164,15 @@ def _relative_track(tr: _Track, alignment: Alignment, x: np.ndarray, y: np.ndarr
     return alignment.relative(track)
 
 
-def aligned_mask(trace: Trace | _Track, runway: Runway, offset_m: float = 0.0):
-    tr = trace if isinstance(trace, _Track) else _Track.of(trace)
-    x, y, h = frame.position(tr.lat, tr.lon, tr.alt + offset_m, runway)
+def aligned_mask(trace: Trace | TrackArrays, runway: Runway, offset_m: float = 0.0):
+    tr = trace if isinstance(trace, TrackArrays) else TrackArrays.of(trace)
+    x, y = tr.xy(runway)
+    h = np.asarray(tr.alt + offset_m, dtype=float) - runway.elevation_m
     alignment = Alignment.of(runway)
     return alignment.aligned(x, y, h, _relative_track(tr, alignment, x, y)), x, y, h
 
 
-def _could_align(tr: _Track, runway: Runway) -> bool:
+def _could_align(tr: TrackArrays, runway: Runway) -> bool:
     """Cheap pre-filter: some sample tracks within the alignment tolerance of the runway (an
     unknown track may: its heading then comes from the positions)."""
     if tr.track is None or np.isnan(tr.track).any():
@@ -182,42 +200,39 @@ def _runs(mask: np.ndarray, t: np.ndarray, merge_gap: float, x: np.ndarray) -> l
     if not len(idx):
         return []
     seen = np.cumsum(np.isfinite(x))  # samples with a known position, up to each row
-    runs = []
-    start = prev = idx[0]
-    for i in idx[1:]:
-        hole = seen[i - 1] == seen[prev] and x[i] < x[prev]
-        if t[i] - t[prev] > merge_gap and not hole:
-            runs.append((start, prev))
-            start = i
-        prev = i
-    runs.append((start, prev))
-    return runs
+    prev, cur = idx[:-1], idx[1:]  # each aligned sample and the aligned one before it
+    hole = (seen[cur - 1] == seen[prev]) & (x[cur] < x[prev])
+    split = np.flatnonzero((t[cur] - t[prev] > merge_gap) & ~hole)
+    starts = [int(idx[0]), *idx[split + 1].tolist()]
+    stops = [*idx[split].tolist(), int(idx[-1])]
+    return list(zip(starts, stops))
 
 
-def candidate_runways(trace: Trace, db: RunwayDatabase) -> list[Runway]:
-    d = trace.data
-    alt = d[S.ALT].to_numpy(dtype=float)
+def candidate_runways(trace: Trace | TrackArrays, db: RunwayDatabase) -> list[Runway]:
+    tr = trace if isinstance(trace, TrackArrays) else TrackArrays.of(trace)
+    alt = tr.alt
     order = np.argsort(np.where(np.isnan(alt), -np.inf, alt))  # lowest (and unknown) first
     picks = order[: max(1, len(order) // 3)]
     picks = picks[np.linspace(0, len(picks) - 1, min(len(picks), 12)).astype(int)]
-    lat, lon = d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float)
-    rows = sorted(set(picks.tolist()) | {len(d) - 1})
+    rows = sorted(set(picks.tolist()) | {len(alt) - 1})
     found: dict[str, Runway] = {}
-    for rw in db.near_any(lat[rows], lon[rows], SEARCH_RADIUS_M):
+    for rw in db.near_any(tr.lat[rows], tr.lon[rows], SEARCH_RADIUS_M):
         if not rw.closed and not math.isnan(rw.heading_deg) and "H" not in rw.ident.upper()[-1:]:
             found.setdefault(rw.name, rw)
     return list(found.values())
 
 
-def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runway | None = None) -> list[Segment]:
-    """All approaches in ``trace`` (cleaned, geodetic), in time order."""
+def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runway | None = None,
+                    arrays: TrackArrays | None = None) -> list[Segment]:
+    """All approaches in ``trace`` (cleaned, geodetic), in time order (``arrays``: the trace's,
+    when the caller holds them)."""
     if len(trace) < 2:
         raise NoApproachError("a single point cannot hold an approach", trace.source)
-    runways = [runway] if runway is not None else candidate_runways(trace, db or RunwayDatabase.bundled())
+    tr = arrays if arrays is not None else TrackArrays.of(trace)
+    runways = [runway] if runway is not None else candidate_runways(tr, db or RunwayDatabase.bundled())
     if not runways:
         raise NoApproachError("no runway within 30 km of the track's lowest points: the track approaches "
                               "no known runway (give --runway or --runway-threshold)", trace.source)
-    tr = _Track.of(trace)
     t = tr.t
     segments: list[Segment] = []
     not_approaches: list[tuple[float, Runway, Profile]] = []
@@ -256,7 +271,7 @@ def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runw
             chosen.append(s)
     chosen.sort(key=lambda s: s.start)
     for s in chosen:
-        s.outcome = _outcome(trace, s)
+        s.outcome = _outcome(trace, s, tr)
     return chosen
 
 
@@ -267,29 +282,27 @@ def run_profile(t: np.ndarray, x: np.ndarray, alt: np.ndarray, onground: np.ndar
     return vertical_profile(t[part], x[part], alt[part], ~np.asarray(onground[part], bool))
 
 
-def _airborne_before_threshold(tr: _Track, x: np.ndarray, a: int, b: int) -> int:
+def _airborne_before_threshold(tr: TrackArrays, x: np.ndarray, a: int, b: int) -> int:
     part = slice(a, b + 1)
     before = (x[part] > 0) & ~tr.onground[part] & ~(tr.groundspeed[part] < 3.0)  # walking pace: on the ground
     return int(before.sum())
 
 
-def _outcome(trace: Trace, seg: Segment) -> str:
-    d = trace.data
-    x, _, _ = frame.position(d[S.LAT], d[S.LON], d[S.ALT].to_numpy(float), seg.runway)
+def _outcome(trace: Trace, seg: Segment, tr: TrackArrays | None = None) -> str:
+    tr = tr if tr is not None else TrackArrays.of(trace)
+    x, _ = tr.xy(seg.runway)
     part = slice(seg.start, seg.stop + 1)
-    alt = d[S.ALT].to_numpy(float)
-    ground = d[S.ONGROUND].to_numpy(dtype=float) > 0.5 if S.ONGROUND in d else np.zeros(len(d), bool)
-    gs = d[S.GROUNDSPEED].to_numpy(float) if S.GROUNDSPEED in d else np.full(len(d), np.nan)
+    alt, ground, gs = tr.alt, tr.onground, tr.groundspeed
     past = x[part] < 0
     on_ground = ground[part] & past
     landed = on_ground.sum() >= 2 or (past & (gs[part] < 40.0)).any()
     if not landed:  # the roll-out after the aligned run (a heading, not a track, on the ground)
-        landed = _rolled_out(trace, seg, x, ground, gs)
+        landed = _rolled_out(tr, seg, x, ground, gs)
     stale = trace.meta.get("stale_rows")
     if not landed and stale is not None and len(stale) and S.ONGROUND in stale.columns:
-        t_end = trace.t[seg.stop]
-        late = stale[(stale[S.TIME] > trace.t[seg.start]) & (stale[S.TIME] <= t_end + 120.0)]
-        landed = int((late[S.ONGROUND].astype(float) > 0.5).sum()) >= 3 and seg.stop >= len(d) - 1
+        t_end = tr.t[seg.stop]
+        late = stale[(stale[S.TIME] > tr.t[seg.start]) & (stale[S.TIME] <= t_end + 120.0)]
+        landed = int((late[S.ONGROUND].astype(float) > 0.5).sum()) >= 3 and seg.stop >= len(tr.t) - 1
     after = alt[seg.stop + 1:]
     seg_alt = alt[part]
     lowest = np.nanmin(seg_alt) if np.isfinite(seg_alt).any() else np.nan
@@ -307,36 +320,38 @@ ROLL_OUT_S = 120.0  # after an approach's last aligned sample, how long a roll-o
 ROLL_OUT_MPS = 40.0  # slower than this on the runway (~78 kt): rolling out, not flying
 
 
-def _rolled_out(trace: Trace, seg: Segment, x: np.ndarray, ground: np.ndarray, gs: np.ndarray) -> bool:
+def _rolled_out(tr: TrackArrays, seg: Segment, x: np.ndarray, ground: np.ndarray, gs: np.ndarray) -> bool:
     """Two samples on the runway, on the ground or slower than flight, within ``ROLL_OUT_S``
     after the approach: it landed, whatever the track column said there."""
-    t = trace.t
+    t = tr.t
     after = np.arange(len(t)) > seg.stop
     after &= t <= t[seg.stop] + ROLL_OUT_S
     if not after.any():
         return False
-    d = trace.data
     rw = seg.runway
-    _, y, _ = frame.position(d[S.LAT], d[S.LON], np.zeros(len(d)), rw)
+    _, y = tr.xy(rw)
     length = rw.length_m if rw.length_m > 0 else UNKNOWN_LENGTH_M
     on_runway = after & (x < 0) & (x > -length) & (np.abs(y) < max(rw.width_m, MIN_RUNWAY_WIDTH_M))
     return int((on_runway & (ground | (gs < ROLL_OUT_MPS))).sum()) >= 2
 
 
-def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None) -> Datum:
-    """The offset that turns the source altitude into altitude MSL, and how sure it is."""
+def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None,
+                   arrays: TrackArrays | None = None) -> Datum:
+    """The offset that turns the source altitude into altitude MSL, and how sure it is
+    (``arrays``: the trace's, when the caller holds them)."""
     rw = seg.runway
     if trace.alt_datum in ("msl", "threshold"):
         return Datum("msl", 0.0, 0.0, f"source altitude is {trace.alt_datum.upper()} ({trace.format or 'trace'})")
     if qnh_hpa is not None:
         return qnh_datum(qnh_hpa)
     d = trace.data
-    x, y, _ = frame.position(d[S.LAT], d[S.LON], d[S.ALT].to_numpy(float), rw)
-    alt = d[S.ALT].to_numpy(float)
+    tr = arrays if arrays is not None else TrackArrays.of(trace)
+    x, y = tr.xy(rw)
+    alt = tr.alt
     width = max(rw.width_m if rw.width_m > 0 else 45.0, 30.0)
     length = rw.length_m if rw.length_m > 0 else 2000.0
-    ground_flag = d[S.ONGROUND].to_numpy(dtype=float) > 0.5 if S.ONGROUND in d else np.zeros(len(d), bool)
-    idx = np.arange(len(d))
+    ground_flag = tr.onground
+    idx = np.arange(len(alt))
     on_runway = (x < -100.0) & (x > -length) & (np.abs(y) < width) & np.isfinite(alt) \
         & (idx >= seg.start) & (idx <= seg.stop + 30)
     cand = on_runway & ground_flag
@@ -353,11 +368,12 @@ def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None) -> 
     # on-ground altitudes after the position froze (stale rows): on the runway, x unknown
     stale = trace.meta.get("stale_rows")
     if stale is not None and len(stale) and S.ONGROUND in stale.columns:
-        t_end = trace.t[seg.stop]
-        st = stale[(stale[S.TIME] >= trace.t[seg.start]) & (stale[S.TIME] <= t_end + 120.0)
-                   & (stale[S.ONGROUND].astype(float) > 0.5) & stale[S.ALT].notna()]
-        if len(st) >= 3:
-            st_alt = st[S.ALT].to_numpy(float)
+        t_end = tr.t[seg.stop]
+        st_t, st_alt = stale[S.TIME].to_numpy(float), stale[S.ALT].to_numpy(float, na_value=np.nan)
+        st = ((st_t >= tr.t[seg.start]) & (st_t <= t_end + 120.0)
+              & (stale[S.ONGROUND].astype(float).to_numpy() > 0.5) & ~np.isnan(st_alt))
+        if st.sum() >= 3:
+            st_alt = st_alt[st]
             st_alt = st_alt[st_alt < st_alt.min() + 15.0]
             elev = float(np.nanmean([rw.elevation_m, rw.elevation_at(-length)]))
             slope = abs(float(rw.elevation_at(-length)) - rw.elevation_m) / 2
@@ -373,9 +389,9 @@ def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None) -> 
         air = np.flatnonzero(np.isfinite(alt[:g]) & ~ground_flag[:g])
         if len(air) >= 2:
             a = air[-1]
-            rate = _descent_rate(trace.t, alt, air[-4:])
+            rate = _descent_rate(tr.t, alt, air[-4:])
             alt_hi = alt[a]
-            alt_lo = alt[a] - max(rate, 0.0) * (trace.t[g] - trace.t[a])
+            alt_lo = alt[a] - max(rate, 0.0) * (tr.t[g] - tr.t[a])
             td = 0.5 * (alt_hi + alt_lo)
             unc = math.sqrt(((alt_hi - alt_lo) / 2) ** 2 + (25 * FT) ** 2 / 12 + GROUND_ALT_ERROR_M ** 2)
             return Datum("touchdown", float(rw.elevation_at(min(x[g], 0.0)) - td), unc,

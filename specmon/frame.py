@@ -8,6 +8,8 @@ ENU up-component would add the earth's curvature drop (8 m at 10 km) to it.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pymap3d
 
@@ -22,16 +24,40 @@ def axis(runway: Runway) -> tuple[np.ndarray, np.ndarray]:
     return forward, left
 
 
+@dataclass(frozen=True)
+class Positions:
+    """Positions as earth-centred coordinates (ECEF, WGS-84, m on the ellipsoid), converted
+    once: a track is put in the frame of every runway near it (detection), then of its own
+    (the datum, the window), and each frame is then a rotation of these.  Gives
+    :func:`position`'s x and y bit for bit (they are computed by it): pymap3d's geodetic2enu
+    is geodetic2ecef of both points and uvw2enu of the difference."""
+
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+
+    @classmethod
+    def of(cls, lat, lon) -> "Positions":
+        lat = np.asarray(lat, dtype=float)
+        lon = np.asarray(lon, dtype=float)
+        return cls(*pymap3d.geodetic2ecef(lat, lon, np.zeros_like(lat)))
+
+    def rows(self, start: int, stop: int) -> "Positions":
+        return Positions(self.x[start:stop], self.y[start:stop], self.z[start:stop])
+
+    def xy(self, runway: Runway) -> tuple[np.ndarray, np.ndarray]:
+        """x (m, positive before the threshold) and y (m, positive left) in ``runway``'s frame."""
+        x0, y0, z0 = pymap3d.geodetic2ecef(runway.lat, runway.lon, 0.0)
+        e, n, _ = pymap3d.uvw2enu(self.x - x0, self.y - y0, self.z - z0, runway.lat, runway.lon)
+        forward, left = axis(runway)
+        return np.asarray(-(e * forward[0] + n * forward[1])), np.asarray(e * left[0] + n * left[1])
+
+
 def position(lat, lon, alt, runway: Runway) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """x (m, positive before the threshold), y (m, positive left), h (m above threshold)."""
-    lat = np.asarray(lat, dtype=float)
-    lon = np.asarray(lon, dtype=float)
-    e, n, _ = pymap3d.geodetic2enu(lat, lon, np.zeros_like(lat), runway.lat, runway.lon, 0.0)
-    forward, left = axis(runway)
-    x = -(e * forward[0] + n * forward[1])
-    y = e * left[0] + n * left[1]
+    x, y = Positions.of(lat, lon).xy(runway)
     h = np.asarray(alt, dtype=float) - runway.elevation_m
-    return np.asarray(x), np.asarray(y), h
+    return x, y, h
 
 
 def ground_velocity(groundspeed, track_deg, vertical_rate, runway: Runway):
