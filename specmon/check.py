@@ -18,7 +18,8 @@ from . import __version__
 from . import signals as S
 from .aircraft import AircraftProfile, lookup
 from .airspeed import approach_u, wind_components
-from .approach import Segment, WindowGate, estimate_datum, find_approaches, height_unknown, usable
+from .approach import (Segment, TrackArrays, WindowGate, estimate_datum, find_approaches, height_unknown,
+                       usable)
 from .crosscheck import cross_check
 from .errors import InputError, NoApproachError
 from .glidepath import UNKNOWN as PROFILE_UNKNOWN
@@ -28,7 +29,7 @@ from .result import ApproachResult, FlightResult, WindowInfo
 from .runways import Runway, RunwayDatabase
 from .spec import Spec
 from .stl import evaluate_stl
-from .trace import Datum, Finding, Trace
+from .trace import Datum, Finding, Trace, with_columns
 from .verdict import VSO_UNKNOWN, gap_in_data, gate_in_gap, unseen_start
 from .units import FT
 
@@ -76,6 +77,7 @@ class Prepared:
     cleaned: Trace
     segments: list[Segment]
     runway_source: str
+    arrays: TrackArrays | None = None  # the cleaned track's columns (None for a trace in the runway frame)
 
 
 def check_trace(trace: Trace, opts: CheckOptions, stages: dict[str, float] | None = None) -> FlightResult:
@@ -105,12 +107,15 @@ def prepare(trace: Trace, opts: CheckOptions, stages: dict[str, float] | None = 
     cleaned = clean(trace)
     if trace.meta.get("adsb"):  # velocity reported apart from the position: each can contradict the other
         cleaned = cross_check(cleaned)
+    arrays = None
     if trace.in_runway_frame and trace.runway is not None and opts.runway is None:
         segments = [Segment(trace.runway, 0, len(cleaned) - 1, cleaned.meta.get("outcome", "landed"), 0.0, 0)]
         runway_source = f"trace file ({trace.runway.source})"
     else:
         try:
-            segments = find_approaches(cleaned, opts.db, opts.runway)
+            if len(cleaned) >= 2:
+                arrays = TrackArrays.of(cleaned)
+            segments = find_approaches(cleaned, opts.db, opts.runway, arrays)
         except NoApproachError as exc:  # never silently: a track column the positions contradict is said
             doubts = [f.message for f in cleaned.quality if f.kind == "disagreement"]
             if not doubts:
@@ -121,7 +126,7 @@ def prepare(trace: Trace, opts: CheckOptions, stages: dict[str, float] | None = 
         runway_source = opts.runway_source or ("detected from the track" if opts.runway is None else "given")
     if stages is not None:
         stages["segmentation"] = stages.get("segmentation", 0.0) + time.perf_counter() - t0
-    return Prepared(trace, cleaned, segments, runway_source)
+    return Prepared(trace, cleaned, segments, runway_source, arrays)
 
 
 def judge_prepared(prepared: Prepared, opts: CheckOptions) -> FlightResult:
@@ -137,7 +142,7 @@ def judge_prepared(prepared: Prepared, opts: CheckOptions) -> FlightResult:
         last = segments[k + 1].start - 1 if k + 1 < len(segments) else len(cleaned) - 1
         try:
             result.approaches.append(_judge_approach(cleaned, seg, len(result.approaches) + 1,
-                                                     prepared.runway_source, opts, last))
+                                                     prepared.runway_source, opts, last, prepared.arrays))
         except InputError as exc:  # one approach that cannot be judged does not hide the others
             if str(exc.source or "").startswith(opts.spec.path):
                 raise  # the specification file's problem (with these data), not this approach's
@@ -164,7 +169,8 @@ def _vso(trace: Trace, opts: CheckOptions) -> tuple[float | None, str]:
 
 
 def _judge_approach(cleaned: Trace, seg: Segment, index: int, runway_source: str, opts: CheckOptions,
-                    last: int) -> ApproachResult:
+                    last: int, arrays: TrackArrays | None = None) -> ApproachResult:
+    """One approach judged; ``arrays``: the cleaned track's (:class:`TrackArrays`), when held."""
     rw = seg.runway
     if seg.profile is not None and seg.profile.kind == PROFILE_UNKNOWN:
         # aligned, but whether it descends to the runway cannot be told: it may be a level pass
@@ -172,20 +178,21 @@ def _judge_approach(cleaned: Trace, seg: Segment, index: int, runway_source: str
     notes: list[str] = []
     framed_to_the_end = True
     if cleaned.in_runway_frame and cleaned.runway is not None and opts.runway is None:
-        framed = cleaned
         datum = cleaned.datum or Datum("msl", 0.0, 0.0, "trace file in the runway frame")
+        framed = _airspeed_basis(cleaned, rw, opts, notes)
+        signals = None
     else:
-        datum = estimate_datum(cleaned, seg, opts.qnh_hpa)
+        datum = estimate_datum(cleaned, seg, opts.qnh_hpa, arrays)
         if not usable(datum) and opts.datum_hint is not None:
             datum = opts.datum_hint
         stop = min(last, seg.stop + 60)
         framed_to_the_end = stop == len(cleaned) - 1
         part = cleaned.rows(seg.start, stop + 1)
-        part = _ground_altitudes(part, rw, datum)
-        framed = part.in_frame(rw, datum if datum.resolved else Datum("unresolved", 0.0, math.inf))
-        if cleaned.alt_datum == "pressure" and not usable(datum):
-            notes.append("altitude datum unresolved: the window's heights are raw pressure altitudes (approximate)")
-    framed = _airspeed_basis(framed, rw, opts, notes)
+        positions = arrays.positions.rows(seg.start, stop + 1) if arrays is not None else None
+        part = _ground_altitudes(part, rw, datum, positions)
+        framed, signals = _in_frame(part, rw, datum if datum.resolved else Datum("unresolved", 0.0, math.inf),
+                                    positions, opts, notes, pressure_unresolved=cleaned.alt_datum == "pressure"
+                                    and not usable(datum))
 
     values = opts.spec.values(opts.overrides)
     unavailable: dict[str, str] = {}
@@ -200,11 +207,13 @@ def _judge_approach(cleaned: Trace, seg: Segment, index: int, runway_source: str
 
     window, info, approach_trace = _window(framed, seg, values, opts, heights_known=usable(datum),
                                            last_of_track=framed_to_the_end,
-                                           t_before=_last_observed_before(cleaned, seg.start))
+                                           t_before=_last_observed_before(cleaned, seg.start, arrays),
+                                           signals=signals)
     if not datum.resolved:  # raw pressure altitudes are no heights above the threshold: not reported as such
         info = replace(info, h_start=math.nan, h_end=math.nan)
     verdicts = evaluate(window, opts.spec, values, unavailable)
-    stl_gaps = gaps(approach_trace.t, opts.max_gap_s or default_max_gap(approach_trace.t))
+    if opts.spec.stl:
+        stl_gaps = gaps(approach_trace.t, opts.max_gap_s or default_max_gap(approach_trace.t))
     for stl in opts.spec.stl:  # STL criteria gate themselves (e.g. "below 1000 ft"): the whole approach
         verdicts.append(evaluate_stl(stl, approach_trace, values, opts.spec.path, unavailable, stl_gaps,
                                      window.h_uncertainty))
@@ -212,7 +221,24 @@ def _judge_approach(cleaned: Trace, seg: Segment, index: int, runway_source: str
                           approach_trace, values, notes, list(window.trace.quality[len(cleaned.quality):]))
 
 
-def _ground_altitudes(part: Trace, rw: Runway, datum: Datum) -> Trace:
+def _in_frame(part: Trace, rw: Runway, datum: Datum, positions, opts: CheckOptions, notes: list[str],
+              pressure_unresolved: bool) -> tuple[Trace, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``part.in_frame(rw, datum)`` with u on :func:`_airspeed_basis`'s rule, the frame built
+    once; and the window's arrays (t, x, h)."""
+    columns, basis = part.frame_signals(rw, datum, positions)
+    if pressure_unresolved:
+        notes.append("altitude datum unresolved: the window's heights are raw pressure altitudes (approximate)")
+    airspeed_basis = part.airspeed_basis
+    if basis == "body":
+        notes.append("u, v, w are body-frame velocities from the attitude (the paper's definition)")
+    else:
+        columns[S.U], airspeed_basis = _airspeed(part.data, np.asarray(columns[S.U], dtype=float), rw, opts, notes)
+    framed = replace(part, data=with_columns(part.data, columns), runway=rw, datum=datum or part.datum,
+                     velocity_basis=basis, airspeed_basis=airspeed_basis)
+    return framed, (part.t, columns[S.X], columns[S.H])
+
+
+def _ground_altitudes(part: Trace, rw: Runway, datum: Datum, positions=None) -> Trace:
     """On-ground samples without an altitude (Flightradar24 writes 0 there) sit on the runway."""
     d = part.data
     if S.ONGROUND not in d.columns or not datum.resolved:
@@ -222,7 +248,7 @@ def _ground_altitudes(part: Trace, rw: Runway, datum: Datum) -> Trace:
         return part
     from .frame import position
 
-    x, _, _ = position(d[S.LAT], d[S.LON], np.zeros(len(d)), rw)
+    x = positions.xy(rw)[0] if positions is not None else position(d[S.LAT], d[S.LON], np.zeros(len(d)), rw)[0]
     d = d.copy()
     d.loc[hole, S.ALT] = rw.elevation_at(x[hole]) - datum.offset_m
     return part.with_(data=d)
@@ -235,6 +261,12 @@ def _airspeed_basis(framed: Trace, rw: Runway, opts: CheckOptions, notes: list[s
         notes.append("u, v, w are body-frame velocities from the attitude (the paper's definition)")
         return framed
     d = framed.data.copy()
+    d[S.U], basis = _airspeed(d, d[S.U].to_numpy(dtype=float), rw, opts, notes)
+    return framed.with_(data=d, airspeed_basis=basis)
+
+
+def _airspeed(d, u: np.ndarray, rw: Runway, opts: CheckOptions, notes: list[str]) -> tuple[np.ndarray, str]:
+    """u on the rule of :func:`_airspeed_basis` from the frame's ``u``, and what it stands for."""
     basis = "ground speed"
     if opts.wind is not None:
         wdir, wspd = opts.wind
@@ -244,7 +276,7 @@ def _airspeed_basis(framed: Trace, rw: Runway, opts: CheckOptions, notes: list[s
                      f"the wind {wdir:03.0f}°/{wspd / 0.514444:.0f} kt (crosswind {crosswind:+.1f} m/s)")
     airspeed = d[S.AIRSPEED].to_numpy(dtype=float) if S.AIRSPEED in d.columns else np.full(len(d), np.nan)
     measured = np.isfinite(airspeed)
-    u = approach_u(d[S.U].to_numpy(dtype=float), airspeed, opts.wind, rw)
+    u = approach_u(u, airspeed, opts.wind, rw)
     if measured.any():
         notes.append("Φ1 judged on the logged airspeed" if measured.all() else
                      f"Φ1 judged on the logged airspeed where a sample has one ({int(measured.sum())} of "
@@ -252,8 +284,7 @@ def _airspeed_basis(framed: Trace, rw: Runway, opts: CheckOptions, notes: list[s
         basis = "airspeed"
     elif opts.wind is None:
         notes.append("Φ1 judged on ground speed (no --wind given): u is the along-approach ground speed")
-    d[S.U] = u
-    return framed.with_(data=d, airspeed_basis=basis)
+    return u, basis
 
 
 MIN_WINDOW_SAMPLES = 3
@@ -291,11 +322,17 @@ def _gaps(t: np.ndarray, x: np.ndarray, known: np.ndarray, max_gap: float) -> tu
     return gap_after, reasons
 
 
-def _last_observed_before(trace: Trace, row: int) -> float | None:
-    """The time of the last sample before ``row`` with a position and an altitude, or None."""
+def _last_observed_before(trace: Trace, row: int, arrays: TrackArrays | None = None) -> float | None:
+    """The time of the last sample before ``row`` with a position and an altitude, or None
+    (``arrays``: the trace's, when held)."""
+    if row <= 0:
+        return None
+    if arrays is not None and not trace.in_runway_frame:
+        seen = np.flatnonzero(~(np.isnan(arrays.lat[:row]) | np.isnan(arrays.lon[:row]) | np.isnan(arrays.alt[:row])))
+        return float(arrays.t[seen[-1]]) if len(seen) else None
     d = trace.data
     cols = [c for c in ((S.X, S.H) if trace.in_runway_frame else (S.LAT, S.LON, S.ALT)) if c in d.columns]
-    if row <= 0 or not cols:
+    if not cols:
         return None
     seen = np.flatnonzero(d[cols].iloc[:row].notna().all(axis=1).to_numpy())
     return float(trace.t[seen[-1]]) if len(seen) else None
@@ -303,11 +340,13 @@ def _last_observed_before(trace: Trace, row: int) -> float | None:
 
 def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
             heights_known: bool = True, last_of_track: bool = False,
-            t_before: float | None = None) -> tuple[Window, WindowInfo, Trace]:
+            t_before: float | None = None, signals: tuple | None = None) -> tuple[Window, WindowInfo, Trace]:
     """The window judged; ``last_of_track``: ``framed`` ends where the track does; ``t_before``:
-    the time of the last observed sample before ``framed`` begins (None: none was)."""
+    the time of the last observed sample before ``framed`` begins (None: none was); ``signals``:
+    framed's t, x and h, when held."""
     d = framed.data
-    x, h = d[S.X].to_numpy(float), d[S.H].to_numpy(float)
+    t_all, x, h = signals if signals is not None else (framed.t, d[S.X].to_numpy(float), d[S.H].to_numpy(float))
+    x_all, h_all = x, h
     n_seg = min(seg.stop - seg.start + 1, len(d))  # rows of the approach; the rest is its aftermath
     gate = window_gate(framed, values, opts, heights_known)
     inside = gate.inside(x, h)
@@ -343,15 +382,15 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
     if g < end and outside[g:end].any():
         g += int(np.flatnonzero(outside[g:end])[-1]) + 1
         g += int(np.argmax(known[g:end + 1]))  # the first observed sample after it
-    win = framed.rows(g, end + 1)
     if not heights_known:
         psi = psi_all[g:end + 1]
-    if len(win) < MIN_WINDOW_SAMPLES:
-        raise InputError(f"the final-approach window ({gate_text} to {end_text}) holds {len(win)} sample(s); "
-                         f"at least {MIN_WINDOW_SAMPLES} are needed", framed.source)
-    wt = win.t
-    max_gap = opts.max_gap_s or default_max_gap(framed.t)
-    gap_after, reasons = _gaps(wt, win[S.X], known[g:end + 1], max_gap)
+    if end + 1 - g < MIN_WINDOW_SAMPLES:
+        raise InputError(f"the final-approach window ({gate_text} to {end_text}) holds {max(end + 1 - g, 0)} "
+                         f"sample(s); at least {MIN_WINDOW_SAMPLES} are needed", framed.source)
+    win = framed.rows(g, end + 1)
+    wt = t_all[g:end + 1]
+    max_gap = opts.max_gap_s or default_max_gap(t_all)
+    gap_after, reasons = _gaps(wt, x_all[g:end + 1], known[g:end + 1], max_gap)
     quality = list(framed.quality)
     for r in reasons:
         quality.append(Finding("gap", r, float(wt[0]), None, "warning"))
@@ -361,7 +400,7 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
     # before is unseen); and an end at the data's last sample within the datum's uncertainty
     # of h_f, with no touchdown after (h ≤ h_f itself is then not certain)
     seen_before = np.flatnonzero(known[:g])
-    t_prev = float(framed.t[seen_before[-1]]) if len(seen_before) else t_before
+    t_prev = float(t_all[seen_before[-1]]) if len(seen_before) else t_before
     open_start = t_prev is None or wt[0] - t_prev > max_gap
     if open_start:
         edge = (unseen_start(float(x[g]), float(h[g]) if heights_known else None) if t_prev is None
@@ -376,7 +415,7 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
         reasons.append(edge)
         end_text = f"{end_text}, not certain within the datum's uncertainty (the data end there)"
     win = win.with_(quality=quality)
-    wx, wh = win[S.X], win[S.H]
+    wx, wh = x_all[g:end + 1], h_all[g:end + 1]
     info = WindowInfo(gate_text, end_text, float(wt[0]), float(wt[-1]), float(wx[0]), float(wx[-1]),
                       float(wh[0]), float(wh[-1]), len(win))
     approach_trace = framed.rows(0, end + 1)

@@ -104,35 +104,50 @@ class Trace:
         return self.with_data(self.data.iloc[start:stop])
 
     # --- the runway frame ----------------------------------------------------------------
-    def in_frame(self, runway: Runway, datum: Datum | None = None) -> "Trace":
+    def in_frame(self, runway: Runway, datum: Datum | None = None,
+                 positions: frame.Positions | None = None) -> "Trace":
         """Add x, y, h, u, v, w for ``runway``; ``datum.offset_m`` corrects the altitude.
 
         Velocities come, in this order of preference, from body-frame velocities with
         attitude (paper's u, v, w), from ground speed, track and vertical rate, or from
-        differentiating the positions.
+        differentiating the positions.  ``positions``: the trace's, when the caller holds them.
         """
-        d = self.data.copy()
+        columns, basis = self.frame_signals(runway, datum, positions)
+        return replace(self, data=with_columns(self.data, columns), runway=runway, datum=datum or self.datum,
+                       velocity_basis=basis)
+
+    def frame_signals(self, runway: Runway, datum: Datum | None = None,
+                      positions: frame.Positions | None = None) -> tuple[dict[str, Any], str]:
+        """The columns :meth:`in_frame` adds (x, y, h, u, v, w), and the velocity basis."""
+        d = self.data
+        present = set(d.columns)  # one look at the column index (a pandas membership test costs µs)
+
+        def has(*names: str) -> bool:
+            return all(n in present and d[n].notna().any() for n in names)
+
         offset = datum.offset_m if datum is not None else 0.0
-        x, y, h = frame.position(d[S.LAT], d[S.LON], d[S.ALT] + offset, runway)
-        d[S.X], d[S.Y], d[S.H] = x, y, h
+        pos = positions if positions is not None else frame.Positions.of(d[S.LAT], d[S.LON])
+        x, y = pos.xy(runway)
+        h = np.asarray(d[S.ALT] + offset, dtype=float) - runway.elevation_m
+        out: dict[str, Any] = {S.X: x, S.Y: y, S.H: h}
         basis = "ground"
-        if self.has(S.BODY_U, S.BODY_V, S.BODY_W):
-            d[S.U], d[S.V], d[S.W] = d[S.BODY_U], d[S.BODY_V], d[S.BODY_W]
+        if has(S.BODY_U, S.BODY_V, S.BODY_W):
+            out[S.U], out[S.V], out[S.W] = d[S.BODY_U].array, d[S.BODY_V].array, d[S.BODY_W].array
             basis = "body"
         else:
             t = d[S.TIME].to_numpy(dtype=float)
-            if self.has(S.GROUNDSPEED, S.TRACK):
+            if has(S.GROUNDSPEED, S.TRACK):
                 climb = frame.derivative(t, h)
-                if S.VERTICAL_RATE in d:
+                if S.VERTICAL_RATE in present:
                     climb = d[S.VERTICAL_RATE].to_numpy(dtype=float, na_value=np.nan)
                     climb = np.where(np.isnan(climb), frame.derivative(t, h), climb)
-                d[S.U], d[S.V], d[S.W] = frame.ground_velocity(d[S.GROUNDSPEED], d[S.TRACK], climb, runway)
+                out[S.U], out[S.V], out[S.W] = frame.ground_velocity(d[S.GROUNDSPEED], d[S.TRACK], climb, runway)
             else:
-                d[S.U] = -frame.derivative(t, x)
-                d[S.V] = frame.derivative(t, y)
-                d[S.W] = -frame.derivative(t, h)
+                out[S.U] = -frame.derivative(t, x)
+                out[S.V] = frame.derivative(t, y)
+                out[S.W] = -frame.derivative(t, h)
                 basis = "position derivative"
-        return replace(self, data=d, runway=runway, datum=datum or self.datum, velocity_basis=basis)
+        return out, basis
 
     # --- the native trace file -----------------------------------------------------------
     def to_csv(self, path: str | Path) -> None:
@@ -150,6 +165,18 @@ class Trace:
         with path.open("w", newline="") as fh:
             fh.write(f"# {TRACE_FORMAT} {json.dumps(meta, default=_json_default)}\n")
             self.data.to_csv(fh, index=False, float_format="%.17g")
+
+
+def with_columns(data: pd.DataFrame, columns: dict[str, Any]) -> pd.DataFrame:
+    """``data`` with ``columns`` set as ``data[name] = values`` one by one would (a name
+    already there replaced in its place, a new one appended), in one step: a column set
+    into a DataFrame costs a hundred µs or more, a concatenation of the new ones once."""
+    if not set(columns).intersection(data.columns):
+        return pd.concat([data, pd.DataFrame(columns, index=data.index)], axis=1)
+    data = data.copy()
+    for name, values in columns.items():
+        data[name] = values
+    return data
 
 
 def _json_default(obj):
