@@ -26,49 +26,67 @@ STALE_SPEED_MPS = 5.0  # a position repeated while moving faster than this is st
 GAP_PERIODS = 3.0  # a silence longer than this many (median) sampling periods is a gap
 
 
-def _lines(d: pd.DataFrame, mask: np.ndarray, limit: int = 6) -> str:
-    col = d[S.LINE] if S.LINE in d.columns else pd.Series(np.arange(len(d)) + 1)
-    idx = col.to_numpy()[mask]
+def _lines(lines: np.ndarray, mask: np.ndarray, limit: int = 6) -> str:
+    idx = lines[mask]
     shown = ", ".join(str(int(v)) for v in idx[:limit])
     return f"line{'s' if len(idx) > 1 else ''} {shown}{' …' if len(idx) > limit else ''}"
 
 
 def clean(trace: Trace) -> Trace:
-    """Drop duplicate/backwards timestamps, stale repeated positions and spikes; keep findings."""
+    """Drop duplicate/backwards timestamps, stale repeated positions and spikes; keep findings.
+
+    The tests run on arrays of the rows still kept, one after the other; the table is cut
+    once at the end (each cut of a pandas table costs more than the tests)."""
     d = trace.data
     findings = list(trace.quality)
     if len(d) == 0:
         return trace
+    present = set(d.columns)  # one look at the column index (a pandas membership test costs µs)
     t = d[S.TIME].to_numpy(dtype=float)
+    rows = np.arange(len(d))  # the rows of ``d`` still kept
+    source_lines = d[S.LINE].to_numpy() if S.LINE in present else None
+
+    def lines(kept: np.ndarray) -> np.ndarray:  # without a line column: the row among those kept, from 1
+        return source_lines[kept] if source_lines is not None else np.arange(len(kept)) + 1
 
     backwards, dup = out_of_order(t)
     if backwards.any():
-        findings.append(Finding("backwards", f"time goes backwards at {_lines(d, backwards)}: "
+        findings.append(Finding("backwards", f"time goes backwards at {_lines(lines(rows), backwards)}: "
                                 f"{int(backwards.sum())} samples dropped", float(t[backwards][0]), None, "warning"))
     if dup.any():
         findings.append(Finding("duplicate", f"{int(dup.sum())} duplicate timestamps dropped "
-                                f"({_lines(d, dup)})", float(t[dup][0]), None, "info"))
-    d = d[~(backwards | dup)].reset_index(drop=True)
+                                f"({_lines(lines(rows), dup)})", float(t[dup][0]), None, "info"))
+    if backwards.any() or dup.any():
+        rows = rows[~(backwards | dup)]
 
     # stale positions: the same lat/lon repeated while time advances (the position is old)
-    if {S.LAT, S.LON} <= set(d.columns) and len(d) > 1:
-        gs = d[S.GROUNDSPEED].to_numpy(float) if S.GROUNDSPEED in d else None
-        stale = stale_positions(d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float), gs)
+    geodetic = {S.LAT, S.LON} <= present
+    if geodetic:
+        lat, lon = d[S.LAT].to_numpy(float)[rows], d[S.LON].to_numpy(float)[rows]
+    if geodetic and len(rows) > 1:
+        gs = d[S.GROUNDSPEED].to_numpy(float)[rows] if S.GROUNDSPEED in present else None
+        stale = stale_positions(lat, lon, gs)
         if stale.any():
             findings.append(Finding("stale", f"{int(stale.sum())} stale repeated positions dropped "
-                                    f"({_lines(d, stale)})", float(d[S.TIME].iloc[np.flatnonzero(stale)[0]]),
+                                    f"({_lines(lines(rows), stale)})", float(t[rows][np.flatnonzero(stale)[0]]),
                                     None, "info"))
             # the altitude of a stale row is often fresh (OpenSky keeps sending it after the
             # position freezes on the ground): keep those rows aside for the datum estimate
-            stale_rows = d[stale][[c for c in (S.TIME, S.ALT, S.ONGROUND, S.LINE) if c in d.columns]]
-            meta = dict(trace.meta, stale_rows=stale_rows.reset_index(drop=True))
-            trace = trace.with_(meta=meta)
-            d = d[~stale].reset_index(drop=True)
+            kept = [c for c in (S.TIME, S.ALT, S.ONGROUND, S.LINE) if c in present]
+            stale_rows = d[kept].take(rows[stale]).reset_index(drop=True)
+            trace = trace.with_(meta=dict(trace.meta, stale_rows=stale_rows))
+            rows, lat, lon = rows[~stale], lat[~stale], lon[~stale]
 
     # spikes: a fix that implies an impossible speed from both neighbours
-    if {S.LAT, S.LON} <= set(d.columns) and len(d) > 2:
-        d, spike_findings = _drop_spikes(d)
-        findings.extend(spike_findings)
+    if geodetic and len(rows) > 2:
+        alt = d[S.ALT].to_numpy(float)[rows] if S.ALT in present else np.zeros(len(rows))
+        spike = spikes(t[rows], lat, lon, alt)
+        if spike.any():
+            findings.append(Finding("spike", f"{int(spike.sum())} position/altitude spikes dropped "
+                                    f"({_lines(lines(rows), spike)})", float(t[rows][spike][0]), None, "warning"))
+            rows = rows[~spike]
+    if len(rows) < len(d) or not isinstance(d.index, pd.RangeIndex) or d.index.start != 0 or d.index.step != 1:
+        d = d.take(rows).reset_index(drop=True)
     return trace.with_(data=d, quality=findings)
 
 
@@ -107,17 +125,6 @@ def spikes(t: np.ndarray, lat: np.ndarray, lon: np.ndarray, alt: np.ndarray) -> 
     return spike
 
 
-def _drop_spikes(d: pd.DataFrame) -> tuple[pd.DataFrame, list[Finding]]:
-    t = d[S.TIME].to_numpy(float)
-    alt = d[S.ALT].to_numpy(float) if S.ALT in d else np.zeros(len(d))
-    spike = spikes(t, d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float), alt)
-    out = []
-    if spike.any():
-        out.append(Finding("spike", f"{int(spike.sum())} position/altitude spikes dropped ({_lines(d, spike)})",
-                           float(t[spike][0]), None, "warning"))
-    return d[~spike].reset_index(drop=True), out
-
-
 GROUND_SPEED_MPS = 25.0  # ~50 kt: below any aircraft's approach speed that ADS-B reports
 
 
@@ -128,7 +135,10 @@ def ground_only(trace: Trace) -> bool:
     if not len(d):
         return False
     if S.ONGROUND in d.columns:
-        flags = d[S.ONGROUND].astype("boolean")
+        column = d[S.ONGROUND]
+        if column.dtype == bool:  # every flag known (the usual case): no nullable copy
+            return bool(column.to_numpy().all())
+        flags = column.astype("boolean")
         if flags.notna().any():
             return bool(flags.fillna(True).all())
     if S.GROUNDSPEED in d.columns and S.ALT in d.columns:
