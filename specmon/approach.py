@@ -20,6 +20,7 @@ them on a track's arrays, the live session (:mod:`specmon.live`) on each sample 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -99,10 +100,12 @@ class TrackArrays:
 
     def xy(self, runway: Runway) -> tuple[np.ndarray, np.ndarray]:
         """x and y in ``runway``'s frame (:func:`specmon.frame.position`'s)."""
-        key = id(runway)
-        if key not in self._frames:
-            self._frames[key] = (runway, *self.positions.xy(runway))  # the runway kept: its id stays its own
-        return self._frames[key][1:]
+        if id(runway) not in self._frames:
+            self.remember(runway, *self.positions.xy(runway))
+        return self._frames[id(runway)][1:]
+
+    def remember(self, runway: Runway, x: np.ndarray, y: np.ndarray) -> None:
+        self._frames[id(runway)] = (runway, x, y)  # the runway kept with them: its id stays its own
 
 
 @dataclass(frozen=True)
@@ -113,10 +116,11 @@ class Alignment:
     Every test takes numpy arrays (a track) or floats (one live sample) and answers in kind;
     ``rel`` is the track relative to the runway heading (:meth:`relative`)."""
 
-    runway: Runway
+    runway: Runway | None  # None for several runways' alignments stacked (:meth:`stacked`)
     length_m: float  # the on-runway test's length
     cone_base_m: float  # the cone's apex lies this far past the threshold
     width_m: float  # the on-runway test's half-width
+    heading_deg: float  # the runway's
 
     @classmethod
     def of(cls, runway: Runway) -> "Alignment":
@@ -125,11 +129,24 @@ class Alignment:
         known = runway.length_m > 0
         return cls(runway, runway.length_m if known else UNKNOWN_LENGTH_M,
                    runway.length_m if known else ALIGN_CONE_BASE_M,
-                   max(runway.width_m if runway.width_m > 0 else MIN_RUNWAY_WIDTH_M, MIN_RUNWAY_WIDTH_M))
+                   max(runway.width_m if runway.width_m > 0 else MIN_RUNWAY_WIDTH_M, MIN_RUNWAY_WIDTH_M),
+                   runway.heading_deg)
+
+    @classmethod
+    def stacked(cls, runways: list[Runway]) -> "Alignment":
+        """The alignments of several runways as one, each parameter a column (one row per
+        runway): its tests take (runways × samples) arrays and answer row by row as each
+        runway's own alignment would, element for element."""
+        one = [cls.of(r) for r in runways]
+
+        def column(name: str) -> np.ndarray:
+            return np.array([getattr(a, name) for a in one], dtype=float)[:, np.newaxis]
+
+        return cls(None, column("length_m"), column("cone_base_m"), column("width_m"), column("heading_deg"))
 
     def relative(self, track_deg):
         """The track relative to the runway heading; an unknown track (NaN) counts as along it."""
-        rel = frame.relative_heading(track_deg, self.runway)
+        rel = frame.wrap_degrees(np.asarray(track_deg, dtype=float) - self.heading_deg)
         return np.where(np.isnan(rel), 0.0, rel)
 
     def cone(self, x):
@@ -156,28 +173,44 @@ class Alignment:
 def _relative_track(tr: TrackArrays, alignment: Alignment, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     # heading from successive positions in the frame: where the source has no track, or where
     # its track is unknown (the cross-check found it contradicting the positions)
-    dx, dy = np.gradient(-x), np.gradient(y)
+    dx, dy = np.gradient(-x, axis=-1), np.gradient(y, axis=-1)
     from_positions = np.degrees(np.arctan2(-dy, dx))
     if tr.track is None:
         return from_positions
-    track = np.where(np.isnan(tr.track), alignment.runway.heading_deg + from_positions, tr.track)
+    track = np.where(np.isnan(tr.track), alignment.heading_deg + from_positions, tr.track)
     return alignment.relative(track)
 
 
-def aligned_mask(trace: Trace | TrackArrays, runway: Runway, offset_m: float = 0.0):
-    tr = trace if isinstance(trace, TrackArrays) else TrackArrays.of(trace)
-    x, y = tr.xy(runway)
-    h = np.asarray(tr.alt + offset_m, dtype=float) - runway.elevation_m
-    alignment = Alignment.of(runway)
-    return alignment.aligned(x, y, h, _relative_track(tr, alignment, x, y)), x, y, h
+STACKED_ELEMENTS = 1 << 20  # runways × samples put in the frame at once (8 MB per array)
 
 
-def _could_align(tr: TrackArrays, runway: Runway) -> bool:
-    """Cheap pre-filter: some sample tracks within the alignment tolerance of the runway (an
+def aligned_masks(tr: TrackArrays, runways: list[Runway]) -> Iterator[tuple[Runway, np.ndarray, np.ndarray,
+                                                                             np.ndarray, np.ndarray]]:
+    """(runway, aligned, x, y, h) for each runway: which samples are aligned with it
+    (:class:`Alignment`, the track from :func:`_relative_track`), and the track in its frame.
+    The runways are put in the frame together (a few at a time for a long track): row by row
+    the same numbers as one runway at a time (tested), in one pass of whole-array operations."""
+    n = max(len(tr.t), 1)
+    step = max(1, STACKED_ELEMENTS // n)
+    for i in range(0, len(runways), step):
+        group = runways[i:i + step]
+        x, y = tr.positions.xy_many(group)
+        h = np.asarray(tr.alt + 0.0, dtype=float) - np.array([r.elevation_m for r in group])[:, np.newaxis]
+        alignment = Alignment.stacked(group)
+        mask = alignment.aligned(x, y, h, _relative_track(tr, alignment, x, y))
+        for k, rw in enumerate(group):
+            tr.remember(rw, x[k], y[k])
+            yield rw, mask[k], x[k], y[k], h[k]
+
+
+def _could_align(tr: TrackArrays, runways: list[Runway]) -> list[Runway]:
+    """Cheap pre-filter: the runways some sample tracks within the alignment tolerance of (an
     unknown track may: its heading then comes from the positions)."""
-    if tr.track is None or np.isnan(tr.track).any():
-        return True
-    return bool((np.abs(frame.relative_heading(tr.track, runway)) < ALIGN_HEADING_DEG).any())
+    if tr.track is None or np.isnan(tr.track).any() or not runways:
+        return list(runways)
+    headings = np.array([r.heading_deg for r in runways], dtype=float)[:, np.newaxis]
+    close = (np.abs(frame.wrap_degrees(tr.track - headings)) < ALIGN_HEADING_DEG).any(axis=1)
+    return [r for r, c in zip(runways, close) if c]
 
 
 def climbed_away(height, lowest):
@@ -236,10 +269,7 @@ def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runw
     t = tr.t
     segments: list[Segment] = []
     not_approaches: list[tuple[float, Runway, Profile]] = []
-    for rw in runways:
-        if runway is None and not _could_align(tr, rw):
-            continue
-        mask, x, y, h = aligned_mask(tr, rw)
+    for rw, mask, x, y, h in aligned_masks(tr, runways if runway is not None else _could_align(tr, runways)):
         for a, b in _runs(mask, t, MERGE_GAP_S, x):
             near = (x[a:b + 1] < 8000) & (x[a:b + 1] > -500)
             if b - a < 2 or not near.any():
@@ -298,11 +328,11 @@ def _outcome(trace: Trace, seg: Segment, tr: TrackArrays | None = None) -> str:
     landed = on_ground.sum() >= 2 or (past & (gs[part] < 40.0)).any()
     if not landed:  # the roll-out after the aligned run (a heading, not a track, on the ground)
         landed = _rolled_out(tr, seg, x, ground, gs)
-    stale = trace.meta.get("stale_rows")
-    if not landed and stale is not None and len(stale) and S.ONGROUND in stale.columns:
+    stale = trace.meta.get("stale_rows")  # quality.StaleRows
+    if not landed and stale is not None and len(stale) and stale.onground is not None:
         t_end = tr.t[seg.stop]
-        late = stale[(stale[S.TIME] > tr.t[seg.start]) & (stale[S.TIME] <= t_end + 120.0)]
-        landed = int((late[S.ONGROUND].astype(float) > 0.5).sum()) >= 3 and seg.stop >= len(tr.t) - 1
+        late = (stale.t > tr.t[seg.start]) & (stale.t <= t_end + 120.0)
+        landed = int((stale.onground[late] > 0.5).sum()) >= 3 and seg.stop >= len(tr.t) - 1
     after = alt[seg.stop + 1:]
     seg_alt = alt[part]
     lowest = np.nanmin(seg_alt) if np.isfinite(seg_alt).any() else np.nan
@@ -366,14 +396,13 @@ def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None,
         return Datum("touchdown", off, unc, f"{int(cand.sum())} on-ground samples on the runway "
                      f"against its elevation ({rw.elevation_m:.1f} m)")
     # on-ground altitudes after the position froze (stale rows): on the runway, x unknown
-    stale = trace.meta.get("stale_rows")
-    if stale is not None and len(stale) and S.ONGROUND in stale.columns:
+    stale = trace.meta.get("stale_rows")  # quality.StaleRows
+    if stale is not None and len(stale) and stale.onground is not None and stale.alt is not None:
         t_end = tr.t[seg.stop]
-        st_t, st_alt = stale[S.TIME].to_numpy(float), stale[S.ALT].to_numpy(float, na_value=np.nan)
-        st = ((st_t >= tr.t[seg.start]) & (st_t <= t_end + 120.0)
-              & (stale[S.ONGROUND].astype(float).to_numpy() > 0.5) & ~np.isnan(st_alt))
+        st = ((stale.t >= tr.t[seg.start]) & (stale.t <= t_end + 120.0) & (stale.onground > 0.5)
+              & ~np.isnan(stale.alt))
         if st.sum() >= 3:
-            st_alt = st_alt[st]
+            st_alt = stale.alt[st]
             st_alt = st_alt[st_alt < st_alt.min() + 15.0]
             elev = float(np.nanmean([rw.elevation_m, rw.elevation_at(-length)]))
             slope = abs(float(rw.elevation_at(-length)) - rw.elevation_m) / 2

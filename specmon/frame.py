@@ -52,6 +52,33 @@ class Positions:
         forward, left = axis(runway)
         return np.asarray(-(e * forward[0] + n * forward[1])), np.asarray(e * left[0] + n * left[1])
 
+    def xy_many(self, runways: list[Runway]) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`xy` for several runways at once: row k of each is ``xy(runways[k])`` bit for
+        bit (tested).  Detection tries a track against every runway near it (thirty at a big
+        airport): one pass of whole-array operations instead of thirty, each of which costs
+        more in numpy's and pymap3d's call overhead than in arithmetic on a 600-sample
+        track.  pymap3d's uvw2enu is written out for it (``cos(lon0) * u + sin(lon0) * v``
+        ...), with each runway's constants computed as pymap3d computes them."""
+        if not runways:
+            return np.empty((0, len(self.x))), np.empty((0, len(self.x)))
+        ref = np.array([pymap3d.geodetic2ecef(r.lat, r.lon, 0.0) for r in runways], dtype=float)
+
+        def column(values) -> np.ndarray:
+            return np.array(values, dtype=float)[:, np.newaxis]
+
+        lat0 = [np.radians(r.lat) for r in runways]
+        lon0 = [np.radians(r.lon) for r in runways]
+        cos_lon, sin_lon = column([np.cos(v) for v in lon0]), column([np.sin(v) for v in lon0])
+        cos_lat, sin_lat = column([np.cos(v) for v in lat0]), column([np.sin(v) for v in lat0])
+        u, v, w = self.x - ref[:, 0:1], self.y - ref[:, 1:2], self.z - ref[:, 2:3]
+        t = cos_lon * u + sin_lon * v
+        east = -sin_lon * u + cos_lon * v
+        north = -sin_lat * t + cos_lat * w
+        axes = [axis(r) for r in runways]
+        f0, f1 = column([a[0][0] for a in axes]), column([a[0][1] for a in axes])
+        l0, l1 = column([a[1][0] for a in axes]), column([a[1][1] for a in axes])
+        return -(east * f0 + north * f1), east * l0 + north * l1
+
 
 def position(lat, lon, alt, runway: Runway) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """x (m, positive before the threshold), y (m, positive left), h (m above threshold)."""
@@ -72,7 +99,12 @@ def ground_velocity(groundspeed, track_deg, vertical_rate, runway: Runway):
 
 def relative_heading(track_deg, runway: Runway) -> np.ndarray:
     """Heading or track relative to the runway, wrapped to (-180, 180]."""
-    return (np.asarray(track_deg, dtype=float) - runway.heading_deg + 180.0) % 360.0 - 180.0
+    return wrap_degrees(np.asarray(track_deg, dtype=float) - runway.heading_deg)
+
+
+def wrap_degrees(angle):
+    """An angle difference wrapped to (-180, 180]."""
+    return (angle + 180.0) % 360.0 - 180.0
 
 
 def derivative(t, values) -> np.ndarray:

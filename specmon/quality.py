@@ -13,6 +13,8 @@ samples: :func:`clean` applies them to a whole track, the live session
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 
@@ -24,6 +26,21 @@ MAX_SPEED_MPS = 400.0  # faster than any aircraft on approach: a position spike
 MAX_CLIMB_MPS = 60.0  # ~12000 ft/min between consecutive fixes: an altitude spike
 STALE_SPEED_MPS = 5.0  # a position repeated while moving faster than this is stale (not parked)
 GAP_PERIODS = 3.0  # a silence longer than this many (median) sampling periods is a gap
+
+
+@dataclass(frozen=True)
+class StaleRows:
+    """The rows :func:`clean` drops as stale positions, whose altitude and on-ground flag are
+    often fresh (OpenSky keeps sending them after the position freezes on the ground): kept
+    in ``meta["stale_rows"]`` for the datum estimate and the approach's outcome."""
+
+    t: np.ndarray
+    alt: np.ndarray | None  # NaN where unknown; None without an altitude column
+    onground: np.ndarray | None  # 1.0 on the ground, 0.0 airborne, NaN unknown; None without flags
+    lines: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.t)
 
 
 def _lines(lines: np.ndarray, mask: np.ndarray, limit: int = 6) -> str:
@@ -72,8 +89,10 @@ def clean(trace: Trace) -> Trace:
                                     None, "info"))
             # the altitude of a stale row is often fresh (OpenSky keeps sending it after the
             # position freezes on the ground): keep those rows aside for the datum estimate
-            kept = [c for c in (S.TIME, S.ALT, S.ONGROUND, S.LINE) if c in present]
-            stale_rows = d[kept].take(rows[stale]).reset_index(drop=True)
+            at = rows[stale]
+            stale_rows = StaleRows(t[at], d[S.ALT].to_numpy(float, na_value=np.nan)[at] if S.ALT in present else None,
+                                   d[S.ONGROUND].to_numpy(float, na_value=np.nan)[at] if S.ONGROUND in present
+                                   else None, lines(at))
             trace = trace.with_(meta=dict(trace.meta, stale_rows=stale_rows))
             rows, lat, lon = rows[~stale], lat[~stale], lon[~stale]
 

@@ -104,7 +104,7 @@ class RunwayDatabase:
         self.table = table.reset_index(drop=True)
         self.source = source
         self._runways: dict[int, Runway] = {}
-        self._latlon: tuple[np.ndarray, np.ndarray] | None = None
+        self._latlon: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @classmethod
     @lru_cache(maxsize=1)
@@ -136,36 +136,48 @@ class RunwayDatabase:
         known = ", ".join(sorted(r.ident for r in runways))
         raise InputError(f"airport {icao} has no runway {ident!r}; it has {known}", "--runway")
 
+    def _by_latitude(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(row numbers sorted by latitude, their latitudes, longitudes): the index the position
+        searches use, built once (a fleet run asks for every flight)."""
+        if self._latlon is None:
+            lat, lon = self.table["lat"].to_numpy(dtype=float), self.table["lon"].to_numpy(dtype=float)
+            order = np.argsort(lat, kind="stable")
+            self._latlon = (order, lat[order], lon[order])
+        return self._latlon
+
+    def _band(self, lat_low: float, lat_high: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(rows, lat, lon) of the runway ends with lat_low < lat < lat_high, in table order."""
+        order, lat, lon = self._by_latitude()
+        a, b = np.searchsorted(lat, lat_low, side="right"), np.searchsorted(lat, lat_high, side="left")
+        keep = np.argsort(order[a:b], kind="stable")
+        return order[a:b][keep], lat[a:b][keep], lon[a:b][keep]
+
     def near(self, lat: float, lon: float, radius_m: float) -> list[Runway]:
         lat_tol = radius_m / 111_000.0
         lon_tol = lat_tol / max(math.cos(math.radians(lat)), 0.05)
-        if self._latlon is None:  # numpy, not pandas: a fleet run calls this a dozen times a flight
-            self._latlon = (self.table["lat"].to_numpy(dtype=float), self.table["lon"].to_numpy(dtype=float))
-        t_lat, t_lon = self._latlon
+        rows, t_lat, t_lon = self._band(lat - 2 * lat_tol, lat + 2 * lat_tol)  # wider than the box: it decides
         box = (np.abs(t_lat - lat) < lat_tol) & (np.abs(((t_lon - lon + 180) % 360) - 180) < lon_tol)
-        idx = np.flatnonzero(box)
-        out = [self._runway(i) for i in idx]
+        out = [self._runway(i) for i in rows[box]]
         return [r for r in out if haversine_m(lat, lon, r.lat, r.lon) <= radius_m]
 
-
     def near_any(self, lats, lons, radius_m: float) -> list[Runway]:
-        """Runway ends within ``radius_m`` of any of the points (one box query, then distances)."""
+        """Runway ends within ``radius_m`` of any of the points (the latitude band from a sorted
+        index, then the box, then distances)."""
         lats, lons = np.asarray(lats, float), np.asarray(lons, float)
         ok = np.isfinite(lats) & np.isfinite(lons)
         lats, lons = lats[ok], lons[ok]
         if not len(lats):
             return []
-        if self._latlon is None:
-            self._latlon = (self.table["lat"].to_numpy(dtype=float), self.table["lon"].to_numpy(dtype=float))
-        t_lat, t_lon = self._latlon
         lat_tol = radius_m / 111_000.0
         lon_tol = lat_tol / max(math.cos(math.radians(float(np.max(np.abs(lats))))), 0.05)
+        rows, t_lat, t_lon = self._band(lats.min() - lat_tol, lats.max() + lat_tol)
         box = ((t_lat > lats.min() - lat_tol) & (t_lat < lats.max() + lat_tol)
                & (t_lon > lons.min() - lon_tol) & (t_lon < lons.max() + lon_tol))
-        idx = np.flatnonzero(box)
+        idx = rows[box]
         if not len(idx):
             return []
-        dist = haversine_m(t_lat[idx, None], t_lon[idx, None], lats[None, :], lons[None, :]).min(axis=1)
+        t_lat, t_lon = t_lat[box], t_lon[box]
+        dist = haversine_m(t_lat[:, None], t_lon[:, None], lats[None, :], lons[None, :]).min(axis=1)
         return [self._runway(i) for i in idx[dist <= radius_m]]
 
 
