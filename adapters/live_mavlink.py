@@ -8,12 +8,23 @@ arrives to a ``.tlog`` and turned into samples for :class:`specmon.live.LiveSess
 * Recording: each packet that decodes (CRC good) is written as it arrives, in the tlog layout
   QGroundControl and MAVProxy write (8-byte big-endian µs receive time, then the packet's own
   bytes), and the file is flushed and fsync'ed at least every second, so a crash of the
-  monitor, the link or the machine loses at most a second.  The sample times are the same
-  receive times, so ``specmon check`` of the recording sees what the live monitor saw.
-* Faults: bytes that do not decode (garbage, CRC errors) come back from pymavlink as
-  BAD_DATA and are counted and skipped; sequence numbers give lost, duplicated and
-  reordered packets and a sender that restarted (counted; the samples go on in arrival
-  order, as the recording holds them).
+  monitor, the link or the machine loses at most a second.
+* Time: a sample is stamped with the vehicle's own clock (time_boot_ms, time_usec) anchored to
+  UTC on the receive time of its first stamped message (:mod:`specmon.adapters.mavlink_clock`),
+  so a stream faster than real time (SITL with a speed-up, a tlog played at 30x) or a burst
+  after a stall keeps its samples where they were flown.  The recording keeps the receive
+  times; the tlog reader puts the recording on the same vehicle clock, so ``specmon check`` of
+  it sees what the live monitor saw.
+* Faults: bytes that do not make a packet (garbage, truncated packets, CRC errors) are
+  counted and skipped; packets of message ids the dialect does not know (their CRC cannot be
+  checked) are counted, not recorded; sequence numbers give lost,
+  duplicated and reordered packets and a sender that restarted (counted; the samples go on
+  in arrival order, as the recording holds them).
+* Framing (:class:`PacketFramer`): every packet is checked (whole, CRC good) before it is
+  taken, and bytes that are not a packet are skipped one at a time, so junk never swallows
+  the valid packets after it; over UDP a datagram is a frame of its own, so a truncated or
+  junk datagram costs only its own bytes (pymavlink's parser carries them over into the
+  next datagram and takes declared lengths on trust).
 * Samples: GLOBAL_POSITION_INT as :mod:`specmon.adapters.mavlink_log` reads it (lat/lon 1e-7°, alt
   mm MSL, NED velocity -> ground speed, track, climb), GPS_RAW_INT (3D fix) for a system
   that sends no GLOBAL_POSITION_INT; the latest ATTITUDE and VFR_HUD airspeed go with it.
@@ -22,6 +33,7 @@ arrives to a ``.tlog`` and turned into samples for :class:`specmon.live.LiveSess
 from __future__ import annotations
 
 import math
+from collections import deque
 import os
 import time
 from dataclasses import dataclass, field
@@ -32,9 +44,9 @@ from specmon import signals as S
 from specmon.errors import InputError
 
 from . import _logs
+from .mavlink_clock import VehicleClock
+from .mavlink_log import AIR_DATA_MAX_GAP_S, ATTITUDE_MAX_GAP_S, WANTED
 
-ATTITUDE_MAX_AGE_S = 0.5  # as the log reader's ATTITUDE_MAX_GAP_S
-AIR_DATA_MAX_AGE_S = 1.5
 LOOPBACK = "127.0.0.1"
 FLUSH_EVERY_S = 1.0
 REORDER_WINDOW = 16
@@ -65,6 +77,96 @@ def connection_device(text: str) -> tuple[str, dict]:
         return text, {"baud": 57600}
     raise InputError("not a MAVLink connection string: use udp:HOST:PORT, udpout:, tcp:, tcpin:, "
                      "serial:DEVICE[:BAUD] or a device path", text)
+
+
+class PacketFramer:
+    """MAVLink packets out of bytes as they arrive, checked one by one.
+
+    At each packet marker (0xFD, 0xFE) a whole packet of the length its header declares is
+    decoded with its CRC (pymavlink's ``decode``); bytes that are not such a packet (a
+    truncated packet, junk, a bad CRC) are skipped one at a time, so a junk header cannot
+    swallow the packets after it (pymavlink's stream parser takes the declared length on
+    trust).  A packet of an id the dialect lacks cannot be checked: it is taken only where a
+    checked packet follows it, or at the end of a datagram.  ``feed`` keeps an incomplete
+    packet for the next bytes (a serial or TCP stream); ``end`` closes a frame (a UDP
+    datagram): what is left is junk.  ``junk`` counts the bytes skipped."""
+
+    def __init__(self, dialect: str = "ardupilotmega"):
+        import importlib
+
+        self._decoder = importlib.import_module(f"pymavlink.dialects.v20.{dialect}").MAVLink(None)
+        self._buf = bytearray()
+        self.junk = 0
+
+    def feed(self, data: bytes) -> list:
+        self._buf += data
+        return self._take(final=False)
+
+    def end(self) -> list:
+        """The end of a frame: every packet in it, the rest counted as junk."""
+        out = self._take(final=True)
+        self.junk += len(self._buf)
+        self._buf.clear()
+        return out
+
+    def _take(self, final: bool) -> list:
+        buf, out, i = self._buf, [], 0
+        n = len(buf)
+        while i < n:
+            if buf[i] not in (0xFD, 0xFE):
+                i += 1
+                self.junk += 1
+                continue
+            length = _declared_length(buf, i)
+            if length is None or i + length > n:
+                if final:  # cannot be whole: a truncated packet
+                    i += 1
+                    self.junk += 1
+                    continue
+                break  # wait for the rest
+            msg = self._decode(buf, i, length)
+            if msg is not None and msg.get_type().startswith("UNKNOWN_"):
+                nxt = i + length
+                if nxt < n or not final:
+                    after_len = _declared_length(buf, nxt) if nxt < n else None
+                    if after_len is None or nxt + after_len > n:
+                        if not final:
+                            break  # the next packet will say whether this one is real
+                        msg = None
+                    else:
+                        after = self._decode(buf, nxt, after_len)
+                        if after is None or after.get_type().startswith("UNKNOWN_"):
+                            msg = None  # nothing vouches for the length it declares
+            if msg is None:
+                i += 1
+                self.junk += 1
+                continue
+            out.append(msg)
+            i += length
+        del buf[:i]
+        return out
+
+    def _decode(self, buf: bytearray, i: int, length: int):
+        try:
+            return self._decoder.decode(bytearray(buf[i:i + length]))
+        except Exception:  # pymavlink's MAVError: a bad CRC or length, an unpackable header
+            return None
+
+
+def _declared_length(buf, i: int) -> int | None:
+    """The length of the packet whose header starts at ``i``, or None if the header is cut."""
+    if buf[i] == 0xFE:
+        return 8 + buf[i + 1] if i + 1 < len(buf) else None
+    if i + 2 >= len(buf):
+        return None
+    return 12 + buf[i + 1] + (13 if buf[i + 2] & 0x01 else 0)
+
+
+def parse_datagram(data: bytes, dialect: str = "ardupilotmega") -> tuple[list, int]:
+    """Every MAVLink packet of one datagram, parsed on its own, and the bytes that are not."""
+    framer = PacketFramer(dialect)
+    messages = framer.feed(data) + framer.end()
+    return messages, framer.junk
 
 
 class TlogRecorder:
@@ -114,6 +216,9 @@ class LinkStats:
     reordered: int = 0
     restarts: int = 0
     positions: int = 0
+    unknown: int = 0  # packets of message ids the dialect does not know (not recorded)
+    datagrams: int = 0  # UDP datagrams received
+    junk_datagrams: int = 0  # UDP datagrams with bytes that are not whole packets
     link_errors: int = 0  # the link failed and was opened again
     reopened: int = 0
     last_error: str = ""
@@ -133,12 +238,13 @@ class SystemState:
     """What one system last said that a position sample carries along."""
 
     has_gpi: bool = False
-    attitude: tuple | None = None  # (t, phi, theta, psi, p, q, r) deg, deg/s: the latest
-    previous_attitude: tuple | None = None
+    # the latest ATTITUDE messages, (t, phi, theta, psi, p, q, r) deg, deg/s, in arrival order
+    attitudes: deque = field(default_factory=lambda: deque(maxlen=64))
     waiting: list = field(default_factory=list)  # positions waiting for the next ATTITUDE
     airspeed: tuple | None = None  # (t, m/s)
     climb: tuple | None = None  # (t, m/s) VFR_HUD climb, for GPS_RAW_INT positions
     heartbeat: dict = field(default_factory=dict)
+    clock: VehicleClock = field(default_factory=VehicleClock)  # the vehicle's time axis
 
 
 def position_sample(msg, t: float, state: SystemState) -> dict | None:
@@ -157,14 +263,14 @@ def position_sample(msg, t: float, state: SystemState) -> dict | None:
             return None
         gs = math.nan if msg.vel == 65535 else msg.vel * 0.01
         trk = math.nan if msg.cog == 65535 else msg.cog * 0.01
-        climb = state.climb[1] if state.climb and t - state.climb[0] <= AIR_DATA_MAX_AGE_S else math.nan
+        climb = state.climb[1] if state.climb and t - state.climb[0] <= AIR_DATA_MAX_GAP_S else math.nan
         sample = {S.TIME: t, S.LAT: msg.lat * 1e-7, S.LON: msg.lon * 1e-7, S.ALT: msg.alt * 1e-3,
                   S.GROUNDSPEED: gs, S.TRACK: trk, S.VERTICAL_RATE: climb}
         r = math.radians(trk)
         vned = (gs * math.cos(r), gs * math.sin(r), -climb)
     else:
         return None
-    if state.airspeed and t - state.airspeed[0] <= AIR_DATA_MAX_AGE_S:
+    if state.airspeed and t - state.airspeed[0] <= AIR_DATA_MAX_GAP_S:
         sample[S.AIRSPEED] = state.airspeed[1]
     sample["_vned"] = vned
     return sample
@@ -176,11 +282,11 @@ ATTITUDE_KEYS = (S.PHI, S.THETA, S.PSI, S.P, S.Q, S.R)
 def with_attitude(sample: dict, before: tuple | None, after: tuple | None) -> dict:
     """The attitude at the sample's time, as the log reader's ``onto`` gives it, and the
     body-frame velocity from it: linear between the ATTITUDE messages around it (ψ on the
-    circle), held past the ends, unknown farther than ATTITUDE_MAX_AGE_S from both."""
+    circle), held past the ends, unknown farther than ATTITUDE_MAX_GAP_S from both."""
     t = sample[S.TIME]
     out = {k: v for k, v in sample.items() if k != "_vned"}
     near = min(abs(t - a[0]) for a in (before, after) if a is not None)
-    if near > ATTITUDE_MAX_AGE_S:
+    if near > ATTITUDE_MAX_GAP_S:
         vals = [math.nan] * 6
     elif before is None or after is None or after[0] == before[0]:
         vals = list((before or after)[1:])
@@ -198,14 +304,20 @@ def with_attitude(sample: dict, before: tuple | None, after: tuple | None) -> di
     return out
 
 
+def _bracket(attitudes, t: float) -> tuple[tuple | None, tuple | None]:
+    """The latest attitude at or before ``t`` and the earliest at or after it (vehicle time)."""
+    before = max((a for a in attitudes if a[0] <= t), key=lambda a: a[0], default=None)
+    after = min((a for a in attitudes if a[0] >= t), key=lambda a: a[0], default=None)
+    return before, after
+
+
 def remember(msg, t: float, state: SystemState) -> None:
     """Keep what later position samples carry along (attitude, air data, heartbeat)."""
     mtype = msg.get_type()
     if mtype == "ATTITUDE":
         d = math.degrees
-        state.previous_attitude = state.attitude
-        state.attitude = (t, d(msg.roll), d(msg.pitch), d(msg.yaw) % 360.0,
-                          d(msg.rollspeed), d(msg.pitchspeed), d(msg.yawspeed))
+        state.attitudes.append((t, d(msg.roll), d(msg.pitch), d(msg.yaw) % 360.0,
+                                d(msg.rollspeed), d(msg.pitchspeed), d(msg.yawspeed)))
     elif mtype == "VFR_HUD":
         state.airspeed = (t, float(msg.airspeed))
         state.climb = (t, float(msg.climb))
@@ -233,6 +345,8 @@ class MavlinkLink:
         self.systems: dict[int, SystemState] = {}
         self._seq: dict[tuple[int, int], _SeqState] = {}
         self._clients = 0
+        self._framer = PacketFramer(dialect)
+        self._received: deque = deque()
 
     def _open(self):
         from pymavlink import mavutil
@@ -264,6 +378,33 @@ class MavlinkLink:
             self.conn.close()
         except Exception:  # closing a dead socket or port must not hide the session's result
             pass
+
+    @property
+    def _udp(self) -> bool:
+        from pymavlink import mavutil
+
+        return isinstance(self.conn, mavutil.mavudp)
+
+    def _next_message(self, conn):
+        """The next packet off the link, None when idle.  Over UDP each datagram is a frame of
+        its own; a stream (serial, TCP) is framed as its bytes come (:class:`PacketFramer`)."""
+        while not self._received:
+            udp = self._udp
+            with _logs.quiet():  # pymavlink prints on TCP reconnects
+                data = conn.recv() if udp else conn.recv(4096)
+            if not data:
+                return None
+            junk = self._framer.junk
+            self._received.extend(self._framer.feed(bytes(data)))
+            if udp:
+                self.stats.datagrams += 1
+                self._received.extend(self._framer.end())
+            if self._framer.junk > junk:  # a truncated packet, junk, a bad CRC: skipped, counted
+                self.stats.bad_data += 1
+                self.stats.bad_bytes += self._framer.junk - junk
+                if udp:
+                    self.stats.junk_datagrams += 1
+        return self._received.popleft()
 
     def _sequence(self, msg, buf: bytes) -> str:
         """'new' | 'duplicate' | 'reordered' | 'restart', from the packet's sequence number."""
@@ -320,7 +461,7 @@ class MavlinkLink:
                     continue
             conn = self.conn
             try:
-                msg = conn.recv_msg()
+                msg = self._next_message(conn)
             except (OSError, ValueError) as exc:  # a dead serial port or socket
                 self._lost(exc)
                 continue
@@ -337,6 +478,9 @@ class MavlinkLink:
             if msg.get_type() == "BAD_DATA":
                 self.stats.bad_data += 1
                 self.stats.bad_bytes += len(getattr(msg, "data", b"") or b"")
+                continue
+            if msg.get_type().startswith("UNKNOWN_"):  # an id the dialect lacks: no CRC to check
+                self.stats.unknown += 1
                 continue
             buf = bytes(msg.get_msgbuf())
             clients = len(getattr(conn, "clients", ()) or ())
@@ -357,41 +501,58 @@ class MavlinkLink:
     def samples(self, timeout: float = 0.2) -> Iterator[tuple[int, dict] | float | None]:
         """``(sysid, sample)`` for each position, the receive time of other packets, None idle.
 
-        A system that sends ATTITUDE has each position wait for the next ATTITUDE (a few tens
-        of ms), so that its attitude is interpolated as the log reader interpolates it.
+        A system that sends ATTITUDE has each position wait for an ATTITUDE at or after its
+        time (a few tens of ms), so that its attitude is interpolated between the two around it
+        on the vehicle's clock, as the log reader interpolates it.
         """
         for item in self.messages(timeout):
             if item is None:
                 yield from self._expire(time.time())
                 yield None
                 continue
-            t, msg, _ = item
+            arrival, msg, _ = item
             sid = msg.get_srcSystem()
             state = self.systems.setdefault(sid, SystemState())
+            if msg.get_type() not in WANTED:  # the clock sees what the tlog reader sees
+                yield arrival
+                continue
+            t = state.clock.time(msg, arrival)
             remember(msg, t, state)
             if msg.get_type() == "ATTITUDE":
                 ready = [p for p in state.waiting if p[S.TIME] <= t]
                 state.waiting = [p for p in state.waiting if p[S.TIME] > t]
                 for p in ready:
-                    yield sid, with_attitude(p, state.previous_attitude, state.attitude)
+                    yield sid, with_attitude(p, *_bracket(state.attitudes, p[S.TIME]))
             sample = position_sample(msg, t, state)
             if sample is None:
-                yield from self._expire(t)
-                yield t
+                yield from self._expire(arrival)
+                yield arrival
                 continue
             self.stats.positions += 1
-            if state.attitude is None:
+            if not state.attitudes:
                 sample.pop("_vned")
                 yield sid, sample
+                continue
+            before, after = _bracket(state.attitudes, t)
+            if after is not None and not state.waiting:  # an attitude at or after it came first
+                yield sid, with_attitude(sample, before, after)
             else:
                 state.waiting.append(sample)
-                yield from self._expire(t)
+                yield from self._expire(arrival)
 
-    def _expire(self, now: float):
-        """Positions that waited longer than an attitude may be away: the latest one holds."""
+    def _expire(self, wall: float):
+        """Positions that waited longer than an attitude may be away (on the vehicle's clock,
+        now): the latest attitude holds for them."""
         for sid, state in self.systems.items():
-            while state.waiting and now - state.waiting[0][S.TIME] > ATTITUDE_MAX_AGE_S:
-                yield sid, with_attitude(state.waiting.pop(0), state.attitude, None)
+            now = state.clock.now(wall)
+            while state.waiting and now - state.waiting[0][S.TIME] > ATTITUDE_MAX_GAP_S:
+                p = state.waiting.pop(0)
+                yield sid, with_attitude(p, *_bracket(state.attitudes, p[S.TIME]))
+
+    def now(self, wall: float | None = None) -> float:
+        """The stream's time now: the latest vehicle time heard, plus the wall time since."""
+        wall = time.time() if wall is None else wall
+        return max((s.clock.now(wall) for s in self.systems.values()), default=wall)
 
     def send_statustext(self, text: str, severity: int = 4) -> None:
         """STATUSTEXT to the ground station (severity 4 = MAV_SEVERITY_WARNING)."""
@@ -402,3 +563,68 @@ class MavlinkLink:
             self.conn.mav.statustext_send(severity, data)
         except OSError:  # no peer yet (udpin before the first packet): nothing to tell
             pass
+
+
+class MavlinkSource:
+    """A MAVLink link as a source of the live loop (:class:`specmon.live_run.SampleSource`):
+    positions per system (key ``"sysid N"``) on the vehicle's clock, the recording read back
+    by the tlog reader for each system on its own."""
+
+    alt_datum = "msl"  # GLOBAL_POSITION_INT / GPS_RAW_INT altitudes are MSL
+    judge_recording_at_end = True
+
+    def __init__(self, connection: str, record: str | Path | None = None, dialect: str = "ardupilotmega",
+                 sysid: int | None = None):
+        self.link = MavlinkLink(connection, record=record, dialect=dialect)
+        self.name = self.link.device
+        self.recording = Path(record) if record else None
+        self.dialect, self.sysid = dialect, sysid
+
+    def arrivals(self, timeout: float):
+        from specmon.live_run import Arrival
+
+        for item in self.link.samples(timeout):
+            if isinstance(item, tuple):
+                sid, sample = item
+                if self.sysid is None or sid == self.sysid:
+                    yield Arrival(f"sysid {sid}", sample, {"sysid": sid, **self.link.systems[sid].heartbeat})
+                    continue
+            yield None  # idle, or a packet that is not a position: time for the loop's checks
+
+    def now(self) -> float:
+        return self.link.now()
+
+    def recorded_trace(self, key: str):
+        from . import mavlink_log
+
+        if self.recording is None:
+            raise InputError("the stream is not recorded (--no-record)", self.name)
+        self.link.recorder.flush()
+        return mavlink_log.read(self.recording, sysid=int(key.split()[-1]), dialect=self.dialect)[0]
+
+    def recorded_traces(self) -> list:
+        from . import mavlink_log
+
+        if self.recording is None or not self.link.stats.positions:
+            return []
+        self.link.recorder.flush()
+        traces = mavlink_log.read(self.recording, dialect=self.dialect)
+        return [t for t in traces if self.sysid is None or t.aircraft.get("sysid") == self.sysid]
+
+    def alert(self, text: str) -> None:
+        self.link.send_statustext(text)
+
+    def status(self) -> str:
+        st = self.link.stats
+        return f"{st.packets} packets, {st.bad_data} malformed, {st.lost} lost"
+
+    def summary(self) -> str:
+        st = self.link.stats
+        udp = f" ({st.datagrams} datagrams, {st.junk_datagrams} with junk)" if st.datagrams else ""
+        return (f"link: {st.packets} packets ({st.positions} positions){udp}, {st.bad_data} malformed skipped "
+                f"({st.bad_bytes} bytes), {st.unknown} of unknown message ids, {st.lost} lost, {st.duplicates} "
+                f"duplicated, {st.reordered} reordered, {st.restarts} sender restarts"
+                + (f"; recorded to {self.recording}" if self.recording else ""))
+
+    def close(self) -> None:
+        self.link.close()

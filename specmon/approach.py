@@ -42,6 +42,12 @@ ON_RUNWAY_HEADING_DEG = 60.0  # on the runway itself (the roll-out) the track ma
 MIN_RUNWAY_WIDTH_M = 45.0  # the on-runway test's half-width, at least (the database's widths vary)
 UNKNOWN_LENGTH_M = 3000.0  # a runway of unknown length, for the on-runway test
 GO_AROUND_CLIMB_M = 150.0  # climbing this far above the lowest point: the approach was abandoned
+MIN_WINDOW_SAMPLES = 3  # a final-approach window of fewer samples is not judged
+# how far past an approach's last aligned sample its outcome and touchdown datum look: on-ground
+# samples up to this many rows later, stale on-ground altitudes up to this many seconds later
+DATUM_ROWS_AFTER = 30
+STALE_AFTER_S = 120.0
+GO_AROUND_END = "go-around (lowest point; h ≤ h_f never reached)"  # how such a window ends
 MERGE_GAP_S = 30.0  # aligned runs closer than this are one approach
 SEARCH_RADIUS_M = 30_000.0
 DATUM_MAX_UNCERTAINTY_M = 30.0  # beyond this (100 ft) heights are not used at all
@@ -146,25 +152,29 @@ class Alignment:
 
     def relative(self, track_deg):
         """The track relative to the runway heading; an unknown track (NaN) counts as along it."""
+        if isinstance(track_deg, float):  # one live sample: numpy's call overhead is most of the cost
+            rel = frame.wrap_degrees(track_deg - self.heading_deg)
+            return 0.0 if rel != rel else rel
         rel = frame.wrap_degrees(np.asarray(track_deg, dtype=float) - self.heading_deg)
         return np.where(np.isnan(rel), 0.0, rel)
 
     def cone(self, x):
         """The cone's half-width at ``x`` (it does not narrow past the threshold)."""
-        return (np.maximum(x, 0.0) + self.cone_base_m) * math.tan(math.radians(ALIGN_CONE_DEG))
+        before = (x if x > 0.0 else 0.0) if isinstance(x, float) else np.maximum(x, 0.0)
+        return (before + self.cone_base_m) * math.tan(math.radians(ALIGN_CONE_DEG))
 
     def heading_along(self, rel):
-        return np.abs(rel) < ALIGN_HEADING_DEG
+        return abs(rel) < ALIGN_HEADING_DEG
 
     def on_final(self, x, y, h, rel):
         """In the cone, heading along the runway, not far above it (an unknown height counts
         as low: FR24 writes no altitude on the ground)."""
         low = ~(np.asarray(h) > MAX_APPROACH_H_M)
-        return ((x > -self.length_m) & (x < MAX_APPROACH_X_M) & (np.abs(y) < self.cone(x))
+        return ((x > -self.length_m) & (x < MAX_APPROACH_X_M) & (abs(y) < self.cone(x))
                 & self.heading_along(rel) & low)
 
     def on_runway(self, x, y, rel):
-        return (x <= 0) & (x > -self.length_m) & (np.abs(y) < self.width_m) & (np.abs(rel) < ON_RUNWAY_HEADING_DEG)
+        return (x <= 0) & (x > -self.length_m) & (abs(y) < self.width_m) & (abs(rel) < ON_RUNWAY_HEADING_DEG)
 
     def aligned(self, x, y, h, rel):
         return self.on_final(x, y, h, rel) | self.on_runway(x, y, rel)
@@ -331,7 +341,7 @@ def _outcome(trace: Trace, seg: Segment, tr: TrackArrays | None = None) -> str:
     stale = trace.meta.get("stale_rows")  # quality.StaleRows
     if not landed and stale is not None and len(stale) and stale.onground is not None:
         t_end = tr.t[seg.stop]
-        late = (stale.t > tr.t[seg.start]) & (stale.t <= t_end + 120.0)
+        late = (stale.t > tr.t[seg.start]) & (stale.t <= t_end + STALE_AFTER_S)
         landed = int((stale.onground[late] > 0.5).sum()) >= 3 and seg.stop >= len(tr.t) - 1
     after = alt[seg.stop + 1:]
     seg_alt = alt[part]
@@ -383,7 +393,7 @@ def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None,
     ground_flag = tr.onground
     idx = np.arange(len(alt))
     on_runway = (x < -100.0) & (x > -length) & (np.abs(y) < width) & np.isfinite(alt) \
-        & (idx >= seg.start) & (idx <= seg.stop + 30)
+        & (idx >= seg.start) & (idx <= seg.stop + DATUM_ROWS_AFTER)
     cand = on_runway & ground_flag
     if cand.sum() >= 3:
         lowest = np.nanmin(alt[cand])
@@ -399,7 +409,7 @@ def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None,
     stale = trace.meta.get("stale_rows")  # quality.StaleRows
     if stale is not None and len(stale) and stale.onground is not None and stale.alt is not None:
         t_end = tr.t[seg.stop]
-        st = ((stale.t >= tr.t[seg.start]) & (stale.t <= t_end + 120.0) & (stale.onground > 0.5)
+        st = ((stale.t >= tr.t[seg.start]) & (stale.t <= t_end + STALE_AFTER_S) & (stale.onground > 0.5)
               & ~np.isnan(stale.alt))
         if st.sum() >= 3:
             st_alt = stale.alt[st]
@@ -412,7 +422,8 @@ def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None,
             return Datum("touchdown", off, unc, f"{len(st_alt)} on-ground altitudes reported after the position "
                          f"froze, against the runway's mean elevation ({elev:.1f} m)")
     # the transition to the ground: the last airborne fix and the first on-ground one
-    ground_idx = np.flatnonzero(ground_flag & (idx >= seg.start) & (idx <= seg.stop + 30) & (x < 200.0))
+    ground_idx = np.flatnonzero(ground_flag & (idx >= seg.start) & (idx <= seg.stop + DATUM_ROWS_AFTER)
+                                & (x < 200.0))
     if len(ground_idx):
         g = ground_idx[0]
         air = np.flatnonzero(np.isfinite(alt[:g]) & ~ground_flag[:g])
@@ -448,6 +459,20 @@ def qnh_datum(qnh_hpa: float) -> Datum:
 
 def usable(datum: Datum) -> bool:
     return datum.resolved and datum.uncertainty_m <= DATUM_MAX_UNCERTAINTY_M
+
+
+def window_too_short(gate_text: str, end_text: str, samples: int) -> str | None:
+    """Why a window of ``samples`` samples is not judged, or None when it is long enough."""
+    if samples >= MIN_WINDOW_SAMPLES:
+        return None
+    return (f"the final-approach window ({gate_text} to {end_text}) holds {samples} sample(s); "
+            f"at least {MIN_WINDOW_SAMPLES} are needed")
+
+
+def ground_altitude(x, runway: Runway, datum: Datum):
+    """The source altitude of an on-ground sample that has none (Flightradar24 writes 0
+    there): on the runway at ``x``, in the source's datum (``datum`` resolved)."""
+    return runway.elevation_at(x) - datum.offset_m
 
 
 def height_unknown(datum: Datum) -> str:

@@ -12,7 +12,8 @@ from pathlib import Path
 from .. import __version__
 from ..errors import InputError
 from ..result import FlightResult
-from .common import add_judging_options, check_output, options_from_args
+from ..report.writer import write_reports
+from .common import add_judging_options, add_report_options, check_output, options_from_args, report_files
 
 HELP = "judge the final approaches in flight files (ADS-B CSV/JSON, MAVLink, DataFlash, ULog, trace files)"
 
@@ -61,7 +62,7 @@ exit status: 0 nothing violated (unknowns listed), 1 a specification violated in
 2 bad input or usage (for several files: only if no file could be judged), 3 internal error
 """
 
-FLIGHT_SUFFIXES = {".csv", ".json", ".gz", ".parquet", ".pq", ".tlog", ".bin", ".log", ".ulg"}
+FLIGHT_SUFFIXES = {".csv", ".json", ".gz", ".parquet", ".pq", ".tlog", ".bin", ".log", ".ulg", ".sbs"}
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -77,9 +78,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     src.add_argument("--sysid", type=int, help="MAVLink system id to judge (logs with several vehicles)")
     add_judging_options(p)
     out = p.add_argument_group("reports")
-    out.add_argument("--json", metavar="FILE", help="write the JSON report (schema specmon-report/1)")
-    out.add_argument("--html", metavar="FILE", help="write a self-contained HTML report with plots")
-    out.add_argument("--junit", metavar="FILE", help="write JUnit XML (one test case per approach and spec)")
+    add_report_options(out)
     out.add_argument("--quiet", "-q", action="store_true", help="print nothing; use the exit status")
     out.add_argument("--jobs", "-j", type=int, default=0, help="parallel processes for several files "
                      "(default: the available cores)")
@@ -217,7 +216,7 @@ def run(args) -> int:
         results = lend_datums(results, files, opts, args.format, mapping, args.sysid)
     if not many and all(r.error for r in results):
         raise InputError(results[0].error)  # already one line naming the file
-    _write_reports(results, args, opts.spec)
+    write_reports(results, report_files(args), opts.spec)
     if not args.quiet:
         from rich.console import Console
 
@@ -234,27 +233,6 @@ def run(args) -> int:
             print("specmon: no file could be judged", file=sys.stderr)
         return 2
     return 1 if any(r.violated for r in results) else 0
-
-
-def _write_reports(results, args, spec) -> None:
-    for option, path in (("--json", args.json), ("--html", args.html), ("--junit", args.junit)):
-        if not path:
-            continue
-        try:
-            if option == "--json":
-                from ..report.json_report import write_json
-
-                write_json(results, path, spec)
-            elif option == "--html":
-                from ..report.html import write_html
-
-                write_html(results, path, spec)
-            else:
-                from ..report.junit import write_junit
-
-                write_junit(results, path)
-        except OSError as exc:  # a full disk, a file that went away: the user's to fix, not a bug
-            raise InputError(f"cannot write the report: {exc.strerror or exc}", path, option) from None
 
 
 class _progress:

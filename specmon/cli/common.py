@@ -13,7 +13,7 @@ from ..check import DEFAULT_GATE_M, CheckOptions
 from ..errors import InputError
 from ..runways import RunwayDatabase, runway_from_file, runway_from_threshold
 from ..spec import load_spec
-from ..units import FT, LENGTH, SI, SPEED, TIME, parse_quantity
+from ..units import FT, KT, LENGTH, SI, SPEED, TIME, parse_quantity
 
 
 def add_judging_options(p: argparse.ArgumentParser, runway: bool = True) -> None:
@@ -53,6 +53,9 @@ def add_judging_options(p: argparse.ArgumentParser, runway: bool = True) -> None
 
 
 _METAR_WIND = re.compile(r"\b(\d{3}|VRB)(\d{2,3})(?:G\d{2,3})?(KT|MPS)\b")
+_DIRECTION = re.compile(r"\s*[-+]?\d+(?:\.\d+)?\s*")
+WIND_FORMS = "DIR/SPEED (deg true the wind blows from; kt unless a unit is given: 250/12, 240/10kt, 90/5m/s) " \
+             "or a METAR with its wind group (25012KT)"
 MAX_WIND_MPS = 100.0  # beyond any surface wind an approach is flown in (~200 kt)
 QNH_RANGE_HPA = (850.0, 1100.0)  # sea-level pressures on record lie within 870 … 1085 hPa
 VSO_RANGE_MPS = (1.0, 150.0)  # a foam model's ~5 m/s to beyond any airliner's ~70 m/s
@@ -61,30 +64,48 @@ MAX_GATE_M = 1500.0  # above the threshold: as high as approaches are looked for
 
 
 def parse_wind(text: str) -> tuple[float, float]:
-    """'250/12' (deg true, kt; or 250/6m/s) or a METAR wind group '25012KT' -> (from deg
-    true, m/s); the direction within 0 … 360°, the speed a speed within 0 … 100 m/s."""
-    m = re.fullmatch(r"\s*([-+]?\d+(?:\.\d+)?)\s*/\s*(\S+)\s*", text)
-    if m:
-        direction = float(m.group(1))
+    """The one wind grammar of the command line (check, live and sim): ``DIR/SPEED`` with
+    an optional speed unit (kt by default) or a METAR's wind group -> (from, deg true; m/s),
+    the direction within 0 … 360°, the speed within 0 … 100 m/s."""
+    direction, sep, speed_text = text.partition("/")
+    if sep and _DIRECTION.fullmatch(direction):
+        d = float(direction)
         try:
-            speed = parse_quantity(m.group(2), default_unit="kt", dimension=SPEED)
+            s = parse_quantity(speed_text, default_unit="kt", dimension=SPEED)
         except ValueError as exc:
-            raise InputError(f"{exc} (e.g. 250/12 in kt, or 250/6m/s)", "--wind", repr(text)) from None
+            raise InputError(f"{exc} (e.g. 250/12 in kt, or 250/6m/s)", "--wind") from None
     else:
         m = _METAR_WIND.search(text)
         if not m:
-            raise InputError("expected DIR/SPEED (e.g. 250/12, kt) or a METAR with a wind group (25012KT)",
-                             "--wind", repr(text))
+            raise InputError(f"expected {WIND_FORMS}; got {text!r}", "--wind")
         if m.group(1) == "VRB":
-            raise InputError("variable wind (VRB) has no direction to correct ground speed with", "--wind", text)
-        direction = float(m.group(1))  # METAR directions are true for the wind group
-        speed = float(m.group(2)) * (0.514444 if m.group(3) == "KT" else 1.0)
-    if not 0.0 <= direction <= 360.0:
-        raise InputError(f"wind direction {direction:g}° is not within 0 … 360°", "--wind", repr(text))
-    if not 0.0 <= speed <= MAX_WIND_MPS:
-        raise InputError(f"wind speed {speed / 0.514444:.0f} kt is not within 0 … {MAX_WIND_MPS / 0.514444:.0f} kt",
-                         "--wind", repr(text))
-    return direction % 360.0, speed
+            raise InputError(f"variable wind (VRB) has no direction to correct ground speed with: {text!r}", "--wind")
+        d = float(m.group(1))  # METAR directions are true for the wind group
+        s = float(m.group(2)) * (KT if m.group(3) == "KT" else 1.0)
+    if not 0.0 <= d <= 360.0:
+        raise InputError(f"wind direction {d:g}° is not within 0 … 360° ({text!r})", "--wind")
+    if not 0.0 <= s <= MAX_WIND_MPS:
+        raise InputError(f"wind speed {s / KT:.0f} kt is not within 0 … {MAX_WIND_MPS / KT:.0f} kt ({text!r})",
+                         "--wind")
+    return d % 360.0, s
+
+
+def add_report_options(group) -> None:
+    """--json, --html, --junit: the report files, the same for check, live and sim."""
+    group.add_argument("--json", metavar="FILE", help="write the JSON report (schema specmon-report/1)")
+    group.add_argument("--html", metavar="FILE", help="write a self-contained HTML report with plots")
+    group.add_argument("--junit", metavar="FILE", help="write JUnit XML (one test case per approach and spec)")
+
+
+def report_files(args: argparse.Namespace):
+    """The report files of ``args`` (:func:`add_report_options`), for specmon.report.writer."""
+    from ..report.writer import ReportFiles
+
+    return ReportFiles(json=_path(args.json), html=_path(args.html), junit=_path(args.junit))
+
+
+def _path(value) -> str | None:
+    return None if value is None else str(value)
 
 
 def parse_sets(items: list[str]) -> dict[str, float]:
