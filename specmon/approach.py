@@ -20,7 +20,8 @@ them on a track's arrays, the live session (:mod:`specmon.live`) on each sample 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Iterator
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -71,8 +72,10 @@ class Segment:
 
 
 @dataclass
-class _Track:
-    """The columns detection reads, as numpy arrays taken once per track (not per runway)."""
+class TrackArrays:
+    """The columns detection reads, as numpy arrays taken once per track (not per runway), and
+    the track in each runway's frame as first asked for (a track is tried against every runway
+    near it, then its approach is framed, its datum estimated and its outcome told)."""
 
     t: np.ndarray
     lat: np.ndarray
@@ -81,17 +84,34 @@ class _Track:
     track: np.ndarray | None  # deg true, None when the source has no usable track
     onground: np.ndarray  # bool
     groundspeed: np.ndarray  # m/s, NaN when unknown
+    positions: frame.Positions | None = None
+    _frames: dict = field(default_factory=dict, repr=False)
 
     @classmethod
-    def of(cls, trace: Trace) -> "_Track":
+    def of(cls, trace: Trace) -> "TrackArrays":
         d = trace.data
         n = len(d)
-        track = d[S.TRACK].to_numpy(dtype=float) if S.TRACK in d.columns else None
+        present = set(d.columns)  # one look at the column index (a pandas membership test costs µs)
+        track = d[S.TRACK].to_numpy(dtype=float) if S.TRACK in present else None
         if track is not None and np.isnan(track).all():
             track = None
-        return cls(trace.t, d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float), d[S.ALT].to_numpy(float),
-                   track, d[S.ONGROUND].to_numpy(dtype=float) > 0.5 if S.ONGROUND in d.columns else np.zeros(n, bool),
-                   d[S.GROUNDSPEED].to_numpy(float) if S.GROUNDSPEED in d.columns else np.full(n, np.nan))
+        lat, lon = d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float)
+        return cls(trace.t, lat, lon, d[S.ALT].to_numpy(float), track,
+                   d[S.ONGROUND].to_numpy(dtype=float) > 0.5 if S.ONGROUND in present else np.zeros(n, bool),
+                   d[S.GROUNDSPEED].to_numpy(float) if S.GROUNDSPEED in present else np.full(n, np.nan),
+                   frame.Positions.of(lat, lon))
+
+    def __getstate__(self) -> dict:  # the frames are a cache: recomputed where they are needed
+        return {**self.__dict__, "_frames": {}}
+
+    def xy(self, runway: Runway) -> tuple[np.ndarray, np.ndarray]:
+        """x and y in ``runway``'s frame (:func:`specmon.frame.position`'s)."""
+        if id(runway) not in self._frames:
+            self.remember(runway, *self.positions.xy(runway))
+        return self._frames[id(runway)][1:]
+
+    def remember(self, runway: Runway, x: np.ndarray, y: np.ndarray) -> None:
+        self._frames[id(runway)] = (runway, x, y)  # the runway kept with them: its id stays its own
 
 
 @dataclass(frozen=True)
@@ -102,10 +122,11 @@ class Alignment:
     Every test takes numpy arrays (a track) or floats (one live sample) and answers in kind;
     ``rel`` is the track relative to the runway heading (:meth:`relative`)."""
 
-    runway: Runway
+    runway: Runway | None  # None for several runways' alignments stacked (:meth:`stacked`)
     length_m: float  # the on-runway test's length
     cone_base_m: float  # the cone's apex lies this far past the threshold
     width_m: float  # the on-runway test's half-width
+    heading_deg: float  # the runway's
 
     @classmethod
     def of(cls, runway: Runway) -> "Alignment":
@@ -114,13 +135,27 @@ class Alignment:
         known = runway.length_m > 0
         return cls(runway, runway.length_m if known else UNKNOWN_LENGTH_M,
                    runway.length_m if known else ALIGN_CONE_BASE_M,
-                   max(runway.width_m if runway.width_m > 0 else MIN_RUNWAY_WIDTH_M, MIN_RUNWAY_WIDTH_M))
+                   max(runway.width_m if runway.width_m > 0 else MIN_RUNWAY_WIDTH_M, MIN_RUNWAY_WIDTH_M),
+                   runway.heading_deg)
+
+    @classmethod
+    def stacked(cls, runways: list[Runway]) -> "Alignment":
+        """The alignments of several runways as one, each parameter a column (one row per
+        runway): its tests take (runways × samples) arrays and answer row by row as each
+        runway's own alignment would, element for element."""
+        one = [cls.of(r) for r in runways]
+
+        def column(name: str) -> np.ndarray:
+            return np.array([getattr(a, name) for a in one], dtype=float)[:, np.newaxis]
+
+        return cls(None, column("length_m"), column("cone_base_m"), column("width_m"), column("heading_deg"))
 
     def relative(self, track_deg):
         """The track relative to the runway heading; an unknown track (NaN) counts as along it."""
-        rel = frame.relative_heading(track_deg, self.runway)
-        if isinstance(rel, float):
+        if isinstance(track_deg, float):  # one live sample: numpy's call overhead is most of the cost
+            rel = frame.wrap_degrees(track_deg - self.heading_deg)
             return 0.0 if rel != rel else rel
+        rel = frame.wrap_degrees(np.asarray(track_deg, dtype=float) - self.heading_deg)
         return np.where(np.isnan(rel), 0.0, rel)
 
     def cone(self, x):
@@ -145,30 +180,47 @@ class Alignment:
         return self.on_final(x, y, h, rel) | self.on_runway(x, y, rel)
 
 
-def _relative_track(tr: _Track, alignment: Alignment, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def _relative_track(tr: TrackArrays, alignment: Alignment, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     # heading from successive positions in the frame: where the source has no track, or where
     # its track is unknown (the cross-check found it contradicting the positions)
-    dx, dy = np.gradient(-x), np.gradient(y)
+    dx, dy = np.gradient(-x, axis=-1), np.gradient(y, axis=-1)
     from_positions = np.degrees(np.arctan2(-dy, dx))
     if tr.track is None:
         return from_positions
-    track = np.where(np.isnan(tr.track), alignment.runway.heading_deg + from_positions, tr.track)
+    track = np.where(np.isnan(tr.track), alignment.heading_deg + from_positions, tr.track)
     return alignment.relative(track)
 
 
-def aligned_mask(trace: Trace | _Track, runway: Runway, offset_m: float = 0.0):
-    tr = trace if isinstance(trace, _Track) else _Track.of(trace)
-    x, y, h = frame.position(tr.lat, tr.lon, tr.alt + offset_m, runway)
-    alignment = Alignment.of(runway)
-    return alignment.aligned(x, y, h, _relative_track(tr, alignment, x, y)), x, y, h
+STACKED_ELEMENTS = 1 << 20  # runways × samples put in the frame at once (8 MB per array)
 
 
-def _could_align(tr: _Track, runway: Runway) -> bool:
-    """Cheap pre-filter: some sample tracks within the alignment tolerance of the runway (an
+def aligned_masks(tr: TrackArrays, runways: list[Runway]) -> Iterator[tuple[Runway, np.ndarray, np.ndarray,
+                                                                             np.ndarray, np.ndarray]]:
+    """(runway, aligned, x, y, h) for each runway: which samples are aligned with it
+    (:class:`Alignment`, the track from :func:`_relative_track`), and the track in its frame.
+    The runways are put in the frame together (a few at a time for a long track): row by row
+    the same numbers as one runway at a time (tested), in one pass of whole-array operations."""
+    n = max(len(tr.t), 1)
+    step = max(1, STACKED_ELEMENTS // n)
+    for i in range(0, len(runways), step):
+        group = runways[i:i + step]
+        x, y = tr.positions.xy_many(group)
+        h = np.asarray(tr.alt + 0.0, dtype=float) - np.array([r.elevation_m for r in group])[:, np.newaxis]
+        alignment = Alignment.stacked(group)
+        mask = alignment.aligned(x, y, h, _relative_track(tr, alignment, x, y))
+        for k, rw in enumerate(group):
+            tr.remember(rw, x[k], y[k])
+            yield rw, mask[k], x[k], y[k], h[k]
+
+
+def _could_align(tr: TrackArrays, runways: list[Runway]) -> list[Runway]:
+    """Cheap pre-filter: the runways some sample tracks within the alignment tolerance of (an
     unknown track may: its heading then comes from the positions)."""
-    if tr.track is None or np.isnan(tr.track).any():
-        return True
-    return bool((np.abs(frame.relative_heading(tr.track, runway)) < ALIGN_HEADING_DEG).any())
+    if tr.track is None or np.isnan(tr.track).any() or not runways:
+        return list(runways)
+    headings = np.array([r.heading_deg for r in runways], dtype=float)[:, np.newaxis]
+    close = (np.abs(frame.wrap_degrees(tr.track - headings)) < ALIGN_HEADING_DEG).any(axis=1)
+    return [r for r, c in zip(runways, close) if c]
 
 
 def climbed_away(height, lowest):
@@ -191,49 +243,43 @@ def _runs(mask: np.ndarray, t: np.ndarray, merge_gap: float, x: np.ndarray) -> l
     if not len(idx):
         return []
     seen = np.cumsum(np.isfinite(x))  # samples with a known position, up to each row
-    runs = []
-    start = prev = idx[0]
-    for i in idx[1:]:
-        hole = seen[i - 1] == seen[prev] and x[i] < x[prev]
-        if t[i] - t[prev] > merge_gap and not hole:
-            runs.append((start, prev))
-            start = i
-        prev = i
-    runs.append((start, prev))
-    return runs
+    prev, cur = idx[:-1], idx[1:]  # each aligned sample and the aligned one before it
+    hole = (seen[cur - 1] == seen[prev]) & (x[cur] < x[prev])
+    split = np.flatnonzero((t[cur] - t[prev] > merge_gap) & ~hole)
+    starts = [int(idx[0]), *idx[split + 1].tolist()]
+    stops = [*idx[split].tolist(), int(idx[-1])]
+    return list(zip(starts, stops))
 
 
-def candidate_runways(trace: Trace, db: RunwayDatabase) -> list[Runway]:
-    d = trace.data
-    alt = d[S.ALT].to_numpy(dtype=float)
+def candidate_runways(trace: Trace | TrackArrays, db: RunwayDatabase) -> list[Runway]:
+    tr = trace if isinstance(trace, TrackArrays) else TrackArrays.of(trace)
+    alt = tr.alt
     order = np.argsort(np.where(np.isnan(alt), -np.inf, alt))  # lowest (and unknown) first
     picks = order[: max(1, len(order) // 3)]
     picks = picks[np.linspace(0, len(picks) - 1, min(len(picks), 12)).astype(int)]
-    lat, lon = d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float)
-    rows = sorted(set(picks.tolist()) | {len(d) - 1})
+    rows = sorted(set(picks.tolist()) | {len(alt) - 1})
     found: dict[str, Runway] = {}
-    for rw in db.near_any(lat[rows], lon[rows], SEARCH_RADIUS_M):
+    for rw in db.near_any(tr.lat[rows], tr.lon[rows], SEARCH_RADIUS_M):
         if not rw.closed and not math.isnan(rw.heading_deg) and "H" not in rw.ident.upper()[-1:]:
             found.setdefault(rw.name, rw)
     return list(found.values())
 
 
-def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runway | None = None) -> list[Segment]:
-    """All approaches in ``trace`` (cleaned, geodetic), in time order."""
+def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runway | None = None,
+                    arrays: TrackArrays | None = None) -> list[Segment]:
+    """All approaches in ``trace`` (cleaned, geodetic), in time order (``arrays``: the trace's,
+    when the caller holds them)."""
     if len(trace) < 2:
         raise NoApproachError("a single point cannot hold an approach", trace.source)
-    runways = [runway] if runway is not None else candidate_runways(trace, db or RunwayDatabase.bundled())
+    tr = arrays if arrays is not None else TrackArrays.of(trace)
+    runways = [runway] if runway is not None else candidate_runways(tr, db or RunwayDatabase.bundled())
     if not runways:
         raise NoApproachError("no runway within 30 km of the track's lowest points: the track approaches "
                               "no known runway (give --runway or --runway-threshold)", trace.source)
-    tr = _Track.of(trace)
     t = tr.t
     segments: list[Segment] = []
     not_approaches: list[tuple[float, Runway, Profile]] = []
-    for rw in runways:
-        if runway is None and not _could_align(tr, rw):
-            continue
-        mask, x, y, h = aligned_mask(tr, rw)
+    for rw, mask, x, y, h in aligned_masks(tr, runways if runway is not None else _could_align(tr, runways)):
         for a, b in _runs(mask, t, MERGE_GAP_S, x):
             near = (x[a:b + 1] < 8000) & (x[a:b + 1] > -500)
             if b - a < 2 or not near.any():
@@ -265,7 +311,7 @@ def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runw
             chosen.append(s)
     chosen.sort(key=lambda s: s.start)
     for s in chosen:
-        s.outcome = _outcome(trace, s)
+        s.outcome = _outcome(trace, s, tr)
     return chosen
 
 
@@ -276,29 +322,27 @@ def run_profile(t: np.ndarray, x: np.ndarray, alt: np.ndarray, onground: np.ndar
     return vertical_profile(t[part], x[part], alt[part], ~np.asarray(onground[part], bool))
 
 
-def _airborne_before_threshold(tr: _Track, x: np.ndarray, a: int, b: int) -> int:
+def _airborne_before_threshold(tr: TrackArrays, x: np.ndarray, a: int, b: int) -> int:
     part = slice(a, b + 1)
     before = (x[part] > 0) & ~tr.onground[part] & ~(tr.groundspeed[part] < 3.0)  # walking pace: on the ground
     return int(before.sum())
 
 
-def _outcome(trace: Trace, seg: Segment) -> str:
-    d = trace.data
-    x, _, _ = frame.position(d[S.LAT], d[S.LON], d[S.ALT].to_numpy(float), seg.runway)
+def _outcome(trace: Trace, seg: Segment, tr: TrackArrays | None = None) -> str:
+    tr = tr if tr is not None else TrackArrays.of(trace)
+    x, _ = tr.xy(seg.runway)
     part = slice(seg.start, seg.stop + 1)
-    alt = d[S.ALT].to_numpy(float)
-    ground = d[S.ONGROUND].to_numpy(dtype=float) > 0.5 if S.ONGROUND in d else np.zeros(len(d), bool)
-    gs = d[S.GROUNDSPEED].to_numpy(float) if S.GROUNDSPEED in d else np.full(len(d), np.nan)
+    alt, ground, gs = tr.alt, tr.onground, tr.groundspeed
     past = x[part] < 0
     on_ground = ground[part] & past
     landed = on_ground.sum() >= 2 or (past & (gs[part] < 40.0)).any()
     if not landed:  # the roll-out after the aligned run (a heading, not a track, on the ground)
-        landed = _rolled_out(trace, seg, x, ground, gs)
-    stale = trace.meta.get("stale_rows")
-    if not landed and stale is not None and len(stale) and S.ONGROUND in stale.columns:
-        t_end = trace.t[seg.stop]
-        late = stale[(stale[S.TIME] > trace.t[seg.start]) & (stale[S.TIME] <= t_end + STALE_AFTER_S)]
-        landed = int((late[S.ONGROUND].astype(float) > 0.5).sum()) >= 3 and seg.stop >= len(d) - 1
+        landed = _rolled_out(tr, seg, x, ground, gs)
+    stale = trace.meta.get("stale_rows")  # quality.StaleRows
+    if not landed and stale is not None and len(stale) and stale.onground is not None:
+        t_end = tr.t[seg.stop]
+        late = (stale.t > tr.t[seg.start]) & (stale.t <= t_end + STALE_AFTER_S)
+        landed = int((stale.onground[late] > 0.5).sum()) >= 3 and seg.stop >= len(tr.t) - 1
     after = alt[seg.stop + 1:]
     seg_alt = alt[part]
     lowest = np.nanmin(seg_alt) if np.isfinite(seg_alt).any() else np.nan
@@ -316,36 +360,38 @@ ROLL_OUT_S = 120.0  # after an approach's last aligned sample, how long a roll-o
 ROLL_OUT_MPS = 40.0  # slower than this on the runway (~78 kt): rolling out, not flying
 
 
-def _rolled_out(trace: Trace, seg: Segment, x: np.ndarray, ground: np.ndarray, gs: np.ndarray) -> bool:
+def _rolled_out(tr: TrackArrays, seg: Segment, x: np.ndarray, ground: np.ndarray, gs: np.ndarray) -> bool:
     """Two samples on the runway, on the ground or slower than flight, within ``ROLL_OUT_S``
     after the approach: it landed, whatever the track column said there."""
-    t = trace.t
+    t = tr.t
     after = np.arange(len(t)) > seg.stop
     after &= t <= t[seg.stop] + ROLL_OUT_S
     if not after.any():
         return False
-    d = trace.data
     rw = seg.runway
-    _, y, _ = frame.position(d[S.LAT], d[S.LON], np.zeros(len(d)), rw)
+    _, y = tr.xy(rw)
     length = rw.length_m if rw.length_m > 0 else UNKNOWN_LENGTH_M
     on_runway = after & (x < 0) & (x > -length) & (np.abs(y) < max(rw.width_m, MIN_RUNWAY_WIDTH_M))
     return int((on_runway & (ground | (gs < ROLL_OUT_MPS))).sum()) >= 2
 
 
-def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None) -> Datum:
-    """The offset that turns the source altitude into altitude MSL, and how sure it is."""
+def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None,
+                   arrays: TrackArrays | None = None) -> Datum:
+    """The offset that turns the source altitude into altitude MSL, and how sure it is
+    (``arrays``: the trace's, when the caller holds them)."""
     rw = seg.runway
     if trace.alt_datum in ("msl", "threshold"):
         return Datum("msl", 0.0, 0.0, f"source altitude is {trace.alt_datum.upper()} ({trace.format or 'trace'})")
     if qnh_hpa is not None:
         return qnh_datum(qnh_hpa)
     d = trace.data
-    x, y, _ = frame.position(d[S.LAT], d[S.LON], d[S.ALT].to_numpy(float), rw)
-    alt = d[S.ALT].to_numpy(float)
+    tr = arrays if arrays is not None else TrackArrays.of(trace)
+    x, y = tr.xy(rw)
+    alt = tr.alt
     width = max(rw.width_m if rw.width_m > 0 else 45.0, 30.0)
     length = rw.length_m if rw.length_m > 0 else 2000.0
-    ground_flag = d[S.ONGROUND].to_numpy(dtype=float) > 0.5 if S.ONGROUND in d else np.zeros(len(d), bool)
-    idx = np.arange(len(d))
+    ground_flag = tr.onground
+    idx = np.arange(len(alt))
     on_runway = (x < -100.0) & (x > -length) & (np.abs(y) < width) & np.isfinite(alt) \
         & (idx >= seg.start) & (idx <= seg.stop + DATUM_ROWS_AFTER)
     cand = on_runway & ground_flag
@@ -360,13 +406,13 @@ def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None) -> 
         return Datum("touchdown", off, unc, f"{int(cand.sum())} on-ground samples on the runway "
                      f"against its elevation ({rw.elevation_m:.1f} m)")
     # on-ground altitudes after the position froze (stale rows): on the runway, x unknown
-    stale = trace.meta.get("stale_rows")
-    if stale is not None and len(stale) and S.ONGROUND in stale.columns:
-        t_end = trace.t[seg.stop]
-        st = stale[(stale[S.TIME] >= trace.t[seg.start]) & (stale[S.TIME] <= t_end + STALE_AFTER_S)
-                   & (stale[S.ONGROUND].astype(float) > 0.5) & stale[S.ALT].notna()]
-        if len(st) >= 3:
-            st_alt = st[S.ALT].to_numpy(float)
+    stale = trace.meta.get("stale_rows")  # quality.StaleRows
+    if stale is not None and len(stale) and stale.onground is not None and stale.alt is not None:
+        t_end = tr.t[seg.stop]
+        st = ((stale.t >= tr.t[seg.start]) & (stale.t <= t_end + STALE_AFTER_S) & (stale.onground > 0.5)
+              & ~np.isnan(stale.alt))
+        if st.sum() >= 3:
+            st_alt = stale.alt[st]
             st_alt = st_alt[st_alt < st_alt.min() + 15.0]
             elev = float(np.nanmean([rw.elevation_m, rw.elevation_at(-length)]))
             slope = abs(float(rw.elevation_at(-length)) - rw.elevation_m) / 2
@@ -383,9 +429,9 @@ def estimate_datum(trace: Trace, seg: Segment, qnh_hpa: float | None = None) -> 
         air = np.flatnonzero(np.isfinite(alt[:g]) & ~ground_flag[:g])
         if len(air) >= 2:
             a = air[-1]
-            rate = _descent_rate(trace.t, alt, air[-4:])
+            rate = _descent_rate(tr.t, alt, air[-4:])
             alt_hi = alt[a]
-            alt_lo = alt[a] - max(rate, 0.0) * (trace.t[g] - trace.t[a])
+            alt_lo = alt[a] - max(rate, 0.0) * (tr.t[g] - tr.t[a])
             td = 0.5 * (alt_hi + alt_lo)
             unc = math.sqrt(((alt_hi - alt_lo) / 2) ** 2 + (25 * FT) ** 2 / 12 + GROUND_ALT_ERROR_M ** 2)
             return Datum("touchdown", float(rw.elevation_at(min(x[g], 0.0)) - td), unc,
