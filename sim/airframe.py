@@ -12,6 +12,7 @@ the loaded model (what the falsifier does).  ``jsbsim`` is imported here only, l
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import os
 from dataclasses import dataclass
@@ -254,6 +255,85 @@ class Airframe:
         )
 
 
+@dataclass(frozen=True)
+class ThrustCurve:
+    """Total thrust (N) against the throttle (0..1) of a JSBSim model at one flight condition."""
+
+    throttle: tuple[float, ...]
+    thrust_n: tuple[float, ...]
+    speed_ms: float
+    altitude_m: float
+    aircraft: str
+
+    def thrust(self, throttle: float) -> float:
+        import numpy as np
+
+        return float(np.interp(throttle, self.throttle, self.thrust_n))
+
+    def throttle_for(self, thrust_n: float) -> float:
+        """The throttle that gives ``thrust_n``; the ends of the curve clip (no extrapolation)."""
+        import numpy as np
+
+        return float(np.interp(thrust_n, self.thrust_n, self.throttle))
+
+
+#: integrators of JSBSim's FGPropagate; 0 (eNone) holds the state where it is
+_INTEGRATORS = ("simulation/integrator/rate/rotational", "simulation/integrator/rate/translational",
+                "simulation/integrator/position/rotational", "simulation/integrator/position/translational")
+
+
+@functools.lru_cache(maxsize=16)
+def thrust_curve(aircraft: str, speed_ms: float, altitude_m: float, config: "Configuration" = None,
+                 points: int = 21, settle_s: float = 10.0) -> ThrustCurve:
+    """Measure the model's total thrust against the throttle at ``speed_ms`` and ``altitude_m``
+    (MSL), the aircraft held at that flight condition while the engines settle.
+
+    Why: a piston engine's throttle sets power, not thrust, and the thrust at a throttle
+    depends on the airspeed (the propeller).  The paper's laws command newtons (k_t = 5000 N,
+    k_uP = 70 N per m/s); mapping them linearly onto 0..1 of throttle makes a commanded
+    newton worth 0.67 real newtons near the c310's trim.  So each throttle setting is flown
+    with JSBSim's integrators switched off (``simulation/integrator/*`` = 0: velocity,
+    attitude and position held, everything else -- engines, propellers, forces -- running)
+    for ``settle_s`` (the c310 settles within 3 s above 10 % throttle, within 10 s at idle), and the
+    total thrust is read.  A fresh model is used, so no run's state is touched; the result
+    is cached per process (~0.5 s each).  Measured for the c310 at 50 m/s, 300 m MSL: -502 N
+    at idle (windmilling), 2248 N at the trim throttle 0.693, 4271 N at full throttle
+    (tests/test_sim_airframe.py holds it).
+    """
+    config = config or Configuration()
+    air = Airframe(aircraft, dt=1.0 / 120.0)
+    fdm = air.fdm
+    with quiet_stdio():
+        fdm.reset_to_initial_conditions(0)
+        fdm["ic/h-sl-ft"] = altitude_m / FT
+        fdm["ic/vt-fps"] = speed_ms / FPS
+        fdm["ic/gamma-deg"] = 0.0
+        fdm["ic/psi-true-deg"] = 0.0
+        fdm.run_ic()
+        fdm["propulsion/set-running"] = -1
+        if fdm.get_property_manager().hasNode("propulsion/magneto_cmd"):
+            fdm["propulsion/magneto_cmd"] = 3
+        for i in range(air.engines):
+            fdm[f"fcs/mixture-cmd-norm[{i}]"] = 1.0
+        fdm["gear/gear-cmd-norm"] = 1.0 if config.gear_down else 0.0
+        fdm["fcs/flap-cmd-norm"] = config.flaps_norm
+        for name in _INTEGRATORS:
+            fdm[name] = 0
+        throttles, thrusts = [], []
+        steps = int(round(settle_s / air.dt))
+        for k in range(points):
+            throttle = k / (points - 1)
+            for i in range(air.engines):
+                fdm[f"fcs/throttle-cmd-norm[{i}]"] = throttle
+            air.step(steps)
+            throttles.append(throttle)
+            thrusts.append(sum(fdm[f"propulsion/engine[{i}]/thrust-lbs"] for i in range(air.engines)) * LBF)
+    if any(b <= a for a, b in zip(thrusts, thrusts[1:])):
+        raise TrimError(f"the thrust of {aircraft} does not grow with the throttle at {speed_ms:.1f} m/s: "
+                        f"{[round(t) for t in thrusts]}")
+    return ThrustCurve(tuple(throttles), tuple(thrusts), speed_ms, altitude_m, aircraft)
+
+
 def _count_engines(fdm) -> int:
     n = 0
     pm = fdm.get_property_manager()
@@ -262,5 +342,5 @@ def _count_engines(fdm) -> int:
     return max(n, 1)
 
 
-__all__ = ["Airframe", "Configuration", "Trim", "TrimError", "Wind", "TURBULENCE",
-           "available_aircraft", "quiet_stdio"]
+__all__ = ["Airframe", "Configuration", "ThrustCurve", "Trim", "TrimError", "Wind", "TURBULENCE",
+           "available_aircraft", "quiet_stdio", "thrust_curve"]

@@ -20,11 +20,20 @@ Sign conventions (found by flying the laws; see tests/test_sim_controllers.py):
 
 What was changed for the c310 (and why):
 
+* Thrust: the paper's newtons are the model's real newtons.  A piston engine's throttle sets
+  power, and the thrust it gives depends on the airspeed, so the c310's thrust is measured
+  against its throttle at the approach speed (:func:`specmon.sim.airframe.thrust_curve`) and
+  :class:`CommandMap` inverts that curve: a command of N newtons is the throttle at which the
+  model gives N newtons.  So k_uP = 70 N per m/s and k_uI = 2 N per m/s·s mean what the
+  Appendix says.  (A linear 0..10000 N -> 0..1 map made a commanded newton worth 0.67 real
+  newtons near trim, and called the c310's 2233 N of trim thrust 6930 N.)  The model's full
+  throttle gives 4271 N at 50 m/s, below the paper's 10000 N limit: commands above it
+  saturate at full throttle.
 * ``k_t``: the paper's 5000 N is the Baron's thrust at its trim point; the c310 (a
-  different airframe, flaps 15°, gear down) is trimmed by JSBSim, so ``k_t`` becomes the
-  trim throttle expressed in the paper's newtons through the thrust map below.  Without
-  that the speed loop (70 N per m/s) would have to find 2000 N of difference through a
-  slow integrator and the approach would start 10 m/s off speed.
+  different airframe, flaps 15°, gear down) is trimmed by JSBSim, so ``k_t`` is the c310's
+  real thrust at its trim throttle (2248 N at 50 m/s).  Without that the speed loop
+  (70 N per m/s) would have to find the difference through a slow integrator and the
+  approach would start off speed.
 * The trim's surface positions are the zero of each law: JSBSim puts the elevator trim in
   ``fcs/pitch-trim-cmd-norm`` and leaves aileron and rudder offsets for the propeller
   torque; the laws command deflections about them (the paper's laws have no feed-forward
@@ -35,7 +44,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-from .airframe import Trim
+from .airframe import ThrustCurve, Trim
 from .glideslope import Glidepath
 from .seam import AircraftState
 
@@ -98,6 +107,11 @@ class Commands:
             "rudder_norm", "aileron_norm", "elevator_norm", "throttle_norm")}
 
 
+#: the laws' own range mapped linearly onto the throttle, for tests of the laws without a model
+LINEAR_THRUST = ThrustCurve((0.0, 1.0), (0.0, 10000.0), speed_ms=float("nan"), altitude_m=float("nan"),
+                            aircraft="linear 0..10000 N")
+
+
 @dataclass(frozen=True)
 class CommandMap:
     """Degrees and newtons -> JSBSim's normalised commands, through the model's own limits.
@@ -107,17 +121,18 @@ class CommandMap:
     normalised command (−1…+1), which the model's flight-control system turns into its
     own surface angles (c310: rudder ±27°, ailerons −18°…+14°, all-moving tail −14°…+4°).
     So a command at the paper's limit is a command at the model's limit, and a fraction of
-    travel stays a fraction of travel.  Thrust 0…10000 N maps linearly onto throttle 0…1
-    (the throttle of a piston engine sets power, not thrust; the speed loop closes the
-    difference, as it did for the paper's X-Plane throttle).  The trim point's normalised
-    positions are added: the laws command deflections about the trim.
+    travel stays a fraction of travel.  Thrust goes through the model's measured thrust
+    curve (the module's docstring): N newtons commanded is the throttle that gives N
+    newtons; the default curve, for tests of the laws without a model, is linear 0…10000 N.
+    The trim point's normalised positions are added: the laws command deflections about the
+    trim.
     """
 
     rudder_limit_deg: float = 27.0
     aileron_limit_deg: float = 20.0
     elevator_down_deg: float = 15.0
     elevator_up_deg: float = 30.0
-    thrust_max_n: float = 10000.0
+    thrust: ThrustCurve = LINEAR_THRUST
     trim_rudder: float = 0.0
     trim_aileron: float = 0.0
     trim_elevator: float = 0.0
@@ -133,10 +148,25 @@ class CommandMap:
         return clip(self.trim_elevator - deg / travel, -1.0, 1.0)
 
     def throttle(self, newtons: float) -> float:
-        return clip(newtons / self.thrust_max_n, 0.0, 1.0)
+        return clip(self.thrust.throttle_for(newtons), 0.0, 1.0)
 
     def thrust_of_throttle(self, throttle: float) -> float:
-        return throttle * self.thrust_max_n
+        return self.thrust.thrust(throttle)
+
+
+@dataclass(frozen=True)
+class PathOffset:
+    """The paper's initial-deviation procedure (§IV.C): while the controllers' own x is at or
+    beyond ``until_x`` they track the glideslope shifted by ``dy`` (m, + left) and ``dh`` (m,
+    + up); closer in, the original one.  The default (no shift) is the plain approach."""
+
+    dy: float = 0.0
+    dh: float = 0.0
+    until_x: float = 0.0
+
+    def at(self, x: float) -> tuple[float, float]:
+        """(y reference, height offset) at the controllers' x."""
+        return (self.dy, self.dh) if x >= self.until_x else (0.0, 0.0)
 
 
 @dataclass
@@ -156,35 +186,40 @@ class Autoland:
     lateral: LateralGains = field(default_factory=LateralGains)
     longitudinal: LongitudinalGains = field(default_factory=LongitudinalGains)
     cmap: CommandMap = field(default_factory=CommandMap)
+    offset: "PathOffset" = field(default_factory=lambda: PathOffset())
     sums: Integrators = field(default_factory=Integrators)
 
     @classmethod
     def for_trim(cls, path: Glidepath, trim: Trim, lateral: LateralGains | None = None,
-                 longitudinal: LongitudinalGains | None = None, use_trim_thrust: bool = True) -> "Autoland":
+                 longitudinal: LongitudinalGains | None = None, use_trim_thrust: bool = True,
+                 thrust: ThrustCurve = LINEAR_THRUST, offset: "PathOffset | None" = None) -> "Autoland":
+        """The laws about ``trim``, thrust through ``thrust`` (the model's measured curve)."""
         lat = lateral or LateralGains()
         lon = longitudinal or LongitudinalGains()
         cmap = CommandMap(rudder_limit_deg=lat.rudder_limit_deg, aileron_limit_deg=lat.aileron_limit_deg,
                           elevator_down_deg=-lon.elevator_min_deg, elevator_up_deg=lon.elevator_max_deg,
-                          thrust_max_n=lon.thrust_max_n, trim_rudder=trim.rudder,
+                          thrust=thrust, trim_rudder=trim.rudder,
                           trim_aileron=trim.aileron, trim_elevator=trim.elevator)
         if use_trim_thrust:
             lon = replace(lon, k_t=cmap.thrust_of_throttle(trim.throttle))
-        return cls(path=path, lateral=lat, longitudinal=lon, cmap=cmap)
+        return cls(path=path, lateral=lat, longitudinal=lon, cmap=cmap, offset=offset or PathOffset())
 
     def step(self, s: AircraftState, dt: float) -> Commands:
         lat, lon, sums = self.lateral, self.longitudinal, self.sums
         saturated = []
+        y_ref, dh = self.offset.at(s.x)
         # --- lateral (eq. 1); psi_left is the paper's ψ, positive nose left (module doc)
         psi_left = -s.psi
+        e_y = s.y - y_ref
         sums.psi += psi_left * dt
-        sums.y += s.y * dt
+        sums.y += e_y * dt
         sums.phi += s.phi * dt
-        u_r = -lat.k_psi_p * psi_left - lat.k_y_p * s.y - lat.k_psi_i * sums.psi - lat.k_y_i * sums.y
+        u_r = -lat.k_psi_p * psi_left - lat.k_y_p * e_y - lat.k_psi_i * sums.psi - lat.k_y_i * sums.y
         u_a = -lat.k_phi_p * s.phi - lat.k_phi_i * sums.phi
         u_r_sat = clip(u_r, -lat.rudder_limit_deg, lat.rudder_limit_deg)
         u_a_sat = clip(u_a, -lat.aileron_limit_deg, lat.aileron_limit_deg)
         # --- longitudinal (eq. 2)
-        h_c = float(self.path.height(s.x))
+        h_c = float(self.path.height(s.x)) + dh
         e_h = s.h - h_c
         sums.h += e_h * dt
         theta_c = -lon.k_h_p * e_h - lon.k_h_i * sums.h
@@ -208,4 +243,5 @@ class Autoland:
         )
 
 
-__all__ = ["Autoland", "Commands", "CommandMap", "LateralGains", "LongitudinalGains", "clip"]
+__all__ = ["Autoland", "Commands", "CommandMap", "LINEAR_THRUST", "LateralGains", "LongitudinalGains",
+           "PathOffset", "clip"]

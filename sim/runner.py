@@ -21,13 +21,18 @@ from specmon.runways import Runway, RunwayDatabase
 from specmon.trace import Datum, Trace
 from specmon.units import FT
 
-from .airframe import Airframe, Configuration, Trim, Wind
-from .controllers import Autoland, Commands, LateralGains, LongitudinalGains
+from .airframe import Airframe, Configuration, Trim, Wind, thrust_curve
+from .controllers import Autoland, Commands, LateralGains, LongitudinalGains, PathOffset
 from .glideslope import Glidepath
 from .hooks import Sample, stop_reason
 from .seam import AircraftState, StateSource, TruthSource
+from .vision.diagnostics import without_estimate
 
 KARB_TCH_M = 20 * FT  # paper §II.B: threshold crossing height at KARB 06
+#: how dy, dh deviate the approach: "glideslope", the paper's procedure (§IV.C: start on the
+#: glideslope shifted by (dy, dh) at x_far and track it down to x0, then the original one);
+#: "start", the start point alone is moved and the original glideslope is tracked from x_far
+DEVIATIONS = ("glideslope", "start")
 STATE_FIELDS = ("x", "y", "h", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r")
 
 
@@ -41,6 +46,7 @@ class Scenario:
     dy: float = 0.0  # m, initial lateral deviation at x_far (positive left)
     dh: float = 0.0  # m, initial height deviation at x_far (positive high)
     dpsi: float = 0.0  # deg, initial heading off the runway's (positive nose right, as ψ)
+    deviation: str = "glideslope"  # how dy, dh act: DEVIATIONS
     tch_m: float = KARB_TCH_M
     gamma_deg: float = 3.0
     speed_ms: float = 50.0  # the approach speed: u_des, and the trim speed
@@ -58,6 +64,8 @@ class Scenario:
     longitudinal: LongitudinalGains = field(default_factory=LongitudinalGains)
 
     def __post_init__(self):
+        if self.deviation not in DEVIATIONS:
+            raise ValueError(f"deviation must be one of {', '.join(DEVIATIONS)}, got {self.deviation!r}")
         if self.speed_ms != self.longitudinal.u_des:
             object.__setattr__(self, "longitudinal",
                                _replace(self.longitudinal, u_des=self.speed_ms))
@@ -137,7 +145,13 @@ def run_approach(scenario: Scenario, source: StateSource | None = None,
     h0 = float(path.height(scenario.x_far)) + scenario.dh
     trim = air.start(runway, scenario.x_far, scenario.dy, h0, scenario.speed_ms,
                      -scenario.gamma_deg, scenario.config, scenario.wind, scenario.seed, scenario.dpsi)
-    autoland = Autoland.for_trim(path, trim, scenario.lateral, scenario.longitudinal)
+    # the model's thrust at the approach speed, where the monitored window starts
+    thrust = thrust_curve(scenario.aircraft, scenario.speed_ms,
+                          runway.elevation_m + float(path.height(scenario.x0)), scenario.config)
+    offset = (PathOffset(scenario.dy, scenario.dh, until_x=scenario.x0) if scenario.deviation == "glideslope"
+              else PathOffset())
+    autoland = Autoland.for_trim(path, trim, scenario.lateral, scenario.longitudinal, thrust=thrust,
+                                 offset=offset)
     source.reset(runway, scenario.seed)
     for hook in hooks:
         if hasattr(hook, "start"):
@@ -181,7 +195,7 @@ def run_approach(scenario: Scenario, source: StateSource | None = None,
         air.step(steps_per_control)
         index += 1
     sim_s = rows[-1][0] if rows else 0.0
-    trace = build_trace(rows, scenario, runway, source, trim, reason)
+    trace = build_trace(rows, scenario, runway, source, trim, reason, path)
     result = RunResult(trace=trace, stop_reason=reason, samples=samples, trim=trim,
                        scenario=scenario, wall_s=time.perf_counter() - wall0, sim_s=sim_s)
     for hook in hooks:
@@ -212,9 +226,21 @@ def _row(truth: AircraftState, seen: AircraftState, cmd: Commands) -> list[float
     return base + true + est + cmds
 
 
+def deviation_at(data: pd.DataFrame, path: Glidepath, x0: float) -> dict | None:
+    """The actual deviation from the original glideslope at the first sample below ``x0``
+    (what the paper's Figures 12-13 plot): y (m, + left), h above the glideslope (m)."""
+    below = np.flatnonzero(data["true_x"].to_numpy() < x0)
+    if not len(below):
+        return None
+    row = data.iloc[int(below[0])]
+    return {"y": float(row["true_y"]), "h": float(row["true_h"] - path.height(float(row["true_x"]))),
+            "x": float(row["true_x"]), "t": float(row["time"])}
+
+
 def build_trace(rows: list[list[float]], scenario: Scenario, runway: Runway, source,
-                trim: Trim, reason: str) -> Trace:
+                trim: Trim, reason: str, path: Glidepath | None = None) -> Trace:
     data = pd.DataFrame(np.asarray(rows, dtype=float).reshape(-1, len(COLUMNS)), columns=list(COLUMNS))
+    path = path or Glidepath(tch_m=scenario.tch_m, gamma_deg=scenario.gamma_deg)
     data[S.ONGROUND] = data[S.ONGROUND].astype(bool)
     data["est_valid"] = data["est_valid"].astype(bool)
     describe = getattr(source, "describe", None)
@@ -228,6 +254,8 @@ def build_trace(rows: list[list[float]], scenario: Scenario, runway: Runway, sou
         "outcome": "landed" if reason in ("h<=h_f", "touchdown") else "truncated",
         "trim": asdict(trim),
         "h_f": scenario.h_f,
+        "deviation_at_x0": deviation_at(data, path, scenario.x0),
+        "without_estimate": without_estimate(data, scenario.x0),
         "notes": ("psi is the true heading; true_psi and est_psi are relative to the runway "
                   "heading, positive nose right (specmon.sim.seam); u, v, w body axes"),
     }

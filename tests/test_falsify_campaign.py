@@ -8,19 +8,21 @@ from specmon.sim.falsify import campaign_from_dict, run_campaign
 from specmon.sim.falsify.evaluate import RunRequest, evaluate
 from specmon.sim.falsify.record import read_record
 
-# ±40 m at x_far: the low corners enter the window too fast (Φ1), the high ones recover
+# ±40 m off the glideslope down to x0 (the paper's procedure): every corner falsifies
 CORNERS = {"parameters": {"dy": [-40, 40], "dh": [-40, 40]}, "method": "corners", "budget": 4}
 
 
 def test_early_stop_ends_the_run_at_the_decided_violation():
-    stopped = evaluate(RunRequest(0, {"dy": 40.0, "dh": -40.0}, early_stop=True)).record
-    full = evaluate(RunRequest(0, {"dy": 40.0, "dh": -40.0}, early_stop=False)).record
+    wide = {"dy": 20.0, "dh": 0.0}  # 20 m left at x0: the lateral correction breaks Φ2
+    stopped = evaluate(RunRequest(0, wide, early_stop=True)).record
+    full = evaluate(RunRequest(0, wide, early_stop=False)).record
     assert stopped.falsified and full.falsified
     assert stopped.stop_reason == "hook:violated" and full.stop_reason == "h<=h_f"
     assert stopped.sim_s < full.sim_s - 10
     assert stopped.first_violation == full.first_violation  # the online verdict is the offline one
-    assert full.statuses["phi1"] == "violated" and full.statuses["phi5"] == "satisfied"
-    assert stopped.statuses["phi1"] == "violated" and stopped.statuses["phi5"] == "unknown"  # cut short
+    assert full.statuses["phi2"] == "violated" and full.statuses["phi5"] == "satisfied"
+    assert stopped.statuses["phi2"] == "violated" and stopped.statuses["phi5"] == "unknown"  # cut short
+    assert full.deviation_at_x0["y"] == pytest.approx(20.0, abs=0.5)
 
 
 def test_budget_holds_and_every_run_is_recorded(tmp_path):

@@ -37,7 +37,7 @@ def test_the_command_runs_on_a_scheduler_address(tmp_path):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
                                   host="127.0.0.1", dashboard_address=":0") as cluster:
-        p = subprocess.run([sys.executable, "-m", "specmon", "falsify", "--param", "dy=-5:5", "--method", "corners",
+        p = subprocess.run([sys.executable, "-m", "specmon", "falsify", "--param", "dy=-3:3", "--method", "corners",
                             "--budget", "2", "--scheduler", cluster.scheduler_address, "--out", str(tmp_path), "-q"],
                            capture_output=True, text=True, timeout=180)
     assert p.returncode == 0, p.stderr

@@ -71,13 +71,18 @@ def test_the_command_turns_a_bad_campaign_file_into_one_line_and_exit_2(tmp_path
     assert p.returncode == 2 and "unknown parameter 'dq'" in p.stderr
 
 
-def test_gyro_bias_and_noise_reach_the_vision_source():
+def test_instrument_parameters_reach_the_vision_source():
     from specmon.sim.falsify.evaluate import build_source
 
-    src = build_source("vision", {"gyro.bias_q": 0.05, "gyro.noise": 0.02})
-    assert src.config.attitude.gyro_bias_dps == (0.0, 0.05, 0.0)
-    assert src.config.attitude.gyro_noise_dps == 0.02
-    assert build_source("vision", {}).config.attitude.gyro_bias_dps == (0.0, 0.0, 0.0)  # exact by default
+    src = build_source("vision", {"gyro.bias_q": 0.05, "gyro.noise": 0.02, "baro.bias_m": 8.5,
+                                  "gnss.error_y": 3.0})
+    ins = src.config.instruments
+    assert ins.grade == "nominal" and ins.gyro.bias_dps == (0.0, 0.05, 0.0)
+    assert ins.gyro.noise_density_dps_rthz == 0.02 and ins.baro.bias_m == 8.5
+    assert ins.gnss.position_error_m == (0.0, 3.0)
+    nominal = build_source("vision", {}).config.instruments
+    assert nominal.grade == "nominal" and nominal.gyro.bias_dps is None  # drawn: the error models by default
+    assert build_source("vision", {"instruments": "ideal"}).config.instruments.is_ideal
 
 
 def test_gyro_parameters_need_vision_in_the_loop():

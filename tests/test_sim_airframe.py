@@ -2,6 +2,8 @@
 
 import math
 
+import numpy as np
+
 import pytest
 
 from specmon.errors import InputError
@@ -84,3 +86,28 @@ def test_waypoints_follow_the_glidepath(karb):
     assert float(x) == pytest.approx(500.0, abs=1e-3) and float(y) == pytest.approx(7.0, abs=1e-3)
     # the paper's h_threshold (259.51 m MSL at KARB) is elevation + TCH
     assert karb.elevation_m + path.height(0.0) == pytest.approx(259.51, abs=0.2)
+
+
+def test_the_c310_thrust_curve_at_the_approach_speed():
+    """The measurement the thrust map rests on (specmon.sim.airframe.thrust_curve): the c310's
+    total thrust against its throttle at 50 m/s, the aircraft held there while the engines settle."""
+    from specmon.sim.airframe import thrust_curve
+    from specmon.sim.glideslope import Glidepath
+    from specmon.sim.runner import KARB_TCH_M, resolve_runway
+
+    rw = resolve_runway("KARB/06")
+    curve = thrust_curve("c310", 50.0, 300.0)
+    t = np.asarray(curve.thrust_n)
+    assert np.all(np.diff(t) > 0) and t[0] < 0.0  # idle: a windmilling propeller drags
+    assert 4000.0 < t[-1] < 4500.0  # full throttle at 50 m/s, not the paper's 10000 N
+    # JSBSim's own trim at the start of the approach: its thrust is the curve's at its throttle
+    air = Airframe("c310")
+    trim = air.start(rw, 2000.0, 0.0, Glidepath(KARB_TCH_M).height(2000.0), 50.0, -3.0, Configuration(), Wind(), 0)
+    assert curve.thrust(trim.throttle) == pytest.approx(trim.thrust_n, rel=0.02)
+    # the linear 0..10000 N map would have called that thrust 6930 N: each newton was 0.67 N
+    assert trim.throttle * 10000.0 == pytest.approx(6930.0, rel=0.01)
+    slope = (curve.thrust(trim.throttle + 0.05) - curve.thrust(trim.throttle - 0.05)) / (0.1 * 10000.0)
+    assert slope == pytest.approx(0.75, abs=0.1)
+    # settled: a longer wait changes nothing
+    longer = thrust_curve("c310", 50.0, 300.0, settle_s=15.0)
+    assert np.allclose(longer.thrust_n, curve.thrust_n, rtol=1e-3, atol=1.0)

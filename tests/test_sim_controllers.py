@@ -28,7 +28,7 @@ def law() -> Autoland:
 def test_on_the_path_at_trim_nothing_moves():
     c = law().step(state(), 0.05)
     assert c.rudder_deg == 0.0 and c.aileron_deg == 0.0 and c.elevator_deg == 0.0
-    assert c.thrust_n == pytest.approx(7000.0)  # k_t = the c310's trim throttle in newtons
+    assert c.thrust_n == pytest.approx(7000.0)  # k_t = the thrust at the trim throttle (here: a linear map)
     assert c.throttle_norm == pytest.approx(TRIM.throttle)
     assert c.rudder_norm == TRIM.rudder and c.aileron_norm == TRIM.aileron
 
@@ -90,7 +90,7 @@ def test_gains_are_the_appendix_ones():
 
 
 def test_closed_loop_lateral_offset_is_corrected():
-    r = run_approach(Scenario(dy=10.0, timeout_s=12.0))
+    r = run_approach(Scenario(dy=10.0, timeout_s=12.0, deviation="start"))
     y = r.trace["y"]
     assert y[0] == pytest.approx(10.0, abs=0.05)
     assert abs(y[-1]) < 4.0  # well on the way back to the centreline after 12 s
@@ -98,10 +98,41 @@ def test_closed_loop_lateral_offset_is_corrected():
 
 
 def test_closed_loop_high_aircraft_descends_to_the_glidepath():
-    r = run_approach(Scenario(dh=10.0, timeout_s=12.0))
+    r = run_approach(Scenario(dh=10.0, timeout_s=12.0, deviation="start"))
     err = r.trace["h"] - r.trace["cmd_h_c"]
     assert err[0] == pytest.approx(10.0, abs=0.05)
     assert abs(err[-1]) < 4.0
     t, h = r.trace["time"], r.trace["h"]
     sink = -(h[1:] - h[:-1]) / (t[1:] - t[:-1])
     assert sink.max() > 3.5  # it descended faster than the path's 2.6 m/s
+
+
+def test_the_paper_s_deviation_procedure_tracks_the_shifted_glideslope_down_to_x0():
+    """§IV.C: between x_far and x0 the controllers track the glideslope shifted by (dy, dh),
+    closer in the original one; the deviation measured at x0 is in the trace's metadata."""
+    path = Glidepath(KARB_TCH_M, 3.0)
+    r = run_approach(Scenario(dy=6.0, dh=-8.0))
+    d = r.trace.data
+    dev = r.trace.meta["deviation_at_x0"]
+    assert dev["x"] < 800.0 and dev["y"] == pytest.approx(6.0, abs=0.5) and dev["h"] == pytest.approx(-8.0, abs=0.6)
+    at_x0 = d[d.true_x < 800.0].iloc[0]
+    assert dev["y"] == at_x0.true_y and dev["h"] == pytest.approx(at_x0.true_h - path.height(at_x0.true_x))
+    near = d[d.true_x < 150.0]
+    assert (near.true_y.abs() < 2.0).all() and ((near.true_h - path.height(near.true_x)).abs() < 2.5).all()
+    # the start point alone: the deviation is gone long before x0
+    start = run_approach(Scenario(dy=6.0, dh=-8.0, deviation="start")).trace.meta["deviation_at_x0"]
+    assert abs(start["y"]) < 1.5 and abs(start["h"]) < 1.5
+
+
+def test_a_commanded_newton_is_a_newton_of_the_model():
+    """The thrust map inverts the c310's thrust curve measured at the approach speed."""
+    from specmon.sim.airframe import thrust_curve
+    from specmon.sim.controllers import CommandMap
+
+    curve = thrust_curve("c310", 50.0, 300.0)
+    m = CommandMap(thrust=curve)
+    trim_thrust = m.thrust_of_throttle(0.6929)  # JSBSim's trim throttle at 50 m/s, flaps 15°, gear down
+    for delta in (-500.0, 100.0, 1000.0):
+        assert curve.thrust(m.throttle(trim_thrust + delta)) == pytest.approx(trim_thrust + delta, abs=1.0)
+    assert m.throttle(0.0) > 0.0  # zero thrust is above idle (a windmilling propeller drags)
+    assert m.throttle(10000.0) == 1.0  # beyond the model's full throttle: saturated

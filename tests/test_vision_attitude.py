@@ -5,7 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from specmon.sim.vision.attitude import AttitudeConfig, AttitudeFilter, Gyro, euler_rates
+from specmon.sim.instruments import GyroModel, InstrumentSet, Instruments
+from specmon.sim.seam import AircraftState
+from specmon.sim.vision.attitude import AttitudeConfig, AttitudeFilter, euler_rates
 
 DT = 0.05  # the control step
 
@@ -87,13 +89,20 @@ def test_holds_through_dropped_frames_and_corrects_a_late_frame():
     assert f.angles == pytest.approx(before, abs=1e-3)
 
 
+def _gyro(bias=(0.0, 0.0, 0.0), noise=0.0, seed=0):
+    ins = Instruments().with_(gyro=GyroModel(bias_dps=bias, noise_density_dps_rthz=noise))
+    sensors = InstrumentSet(ins, np.random.default_rng(seed))
+    level = AircraftState(t=0.0, x=1000.0, y=0.0, h=50.0, u=50.0, v=0.0, w=2.6, phi=0.0, theta=0.0, psi=0.0)
+    return lambda t: sensors.read(level.with_(t=t), DT).pqr_dps
+
+
 def test_a_gyro_bias_is_learnt_and_leaves_no_offset():
-    cfg = AttitudeConfig(gyro_bias_dps=(0.2, 0.0, 0.0))
-    gyro = Gyro(cfg)
+    cfg = AttitudeConfig()
+    gyro = _gyro(bias=(0.2, 0.0, 0.0))
     f = AttitudeFilter(cfg)
-    f.reset(0.0, (0.0, 0.0, 0.0), gyro.read(0, 0, 0))
+    f.reset(0.0, (0.0, 0.0, 0.0), gyro(0.0))
     for i in range(1, 601):  # 30 s on a level attitude
-        f.predict(i * DT, gyro.read(0.0, 0.0, 0.0))
+        f.predict(i * DT, gyro(i * DT))
         f.correct(i * DT, (0.0, 0.0, 0.0), 500.0)
     assert f.b[0] == pytest.approx(0.2, abs=0.02)
     assert abs(f.angles[0]) < 0.02
@@ -114,10 +123,11 @@ def test_unfused_angles_are_the_vision_angles():
     assert 0.0 < f.angles[0] < 1.0
 
 
-def test_gyro_noise_is_seeded():
-    cfg = AttitudeConfig(gyro_noise_dps=0.1)
-    a = [Gyro(cfg, np.random.default_rng(5)).read(1, 2, 3) for _ in range(2)]
-    assert np.array_equal(a[0], a[1]) and not np.allclose(a[0], [1, 2, 3])
+def test_gyro_noise_is_seeded_and_its_density_the_datasheet_s():
+    a, b = (np.array([g(i * DT) for i in range(1, 2001)]) for g in (_gyro(noise=0.03, seed=5) for _ in range(2)))
+    assert np.array_equal(a, b) and not np.allclose(a, 0.0)
+    # 0.03 deg/s/sqrt(Hz) read every 50 ms: 0.134 deg/s per reading
+    assert a.std() == pytest.approx(0.03 / math.sqrt(DT), rel=0.05)
 
 
 def test_the_vision_source_with_the_gyros_has_smaller_attitude_errors():
@@ -126,8 +136,12 @@ def test_the_vision_source_with_the_gyros_has_smaller_attitude_errors():
 
     from vision_fixtures import SMALL, karb
 
+    from specmon.sim.instruments import Instruments
+
+    # exact instruments: the filter against PnP alone, not the instruments' errors at the hand-over
     runs = {fuse: fly(VisionStateSource(VisionConfig(stack=SMALL, engage_x_m=300.0, use_baro=False,
-                                                     fuse_gyros=fuse)), karb(), x0=320.0, x1=240.0, rate_hz=20.0)
+                                                     fuse_gyros=fuse, instruments=Instruments.ideal())),
+                      karb(), x0=320.0, x1=240.0, rate_hz=20.0)
             for fuse in (False, True)}
     err = {fuse: (d[d.true_x < 300].est_phi - d[d.true_x < 300].true_phi).abs() for fuse, d in runs.items()}
     assert err[True].mean() < 0.7 * err[False].mean()

@@ -30,7 +30,8 @@ from specmon.errors import InputError
 
 from .space import CAMERA_PARAMS, RELATIVE_NOISE, SCENARIO_PARAMS
 
-PERCEPTION_KEYS = ("noise.", "levels.", "bias.", "camera.", "noise_mode", "noise_hold")
+PERCEPTION_KEYS = ("noise.", "levels.", "bias.", "camera.", "noise_mode", "noise_hold", "instruments", "gyro.",
+                   "baro.", "gnss.")
 
 
 @dataclass(frozen=True)
@@ -75,8 +76,11 @@ class RunRecord:
     first_violation: dict | None = None  # of the objective's specification: t, x, h, margin
     decided: list = field(default_factory=list)  # online decisions: id, status, t, x
     error: str = ""
-    # with vision in the loop: camera frames taken, dropped, and processed without a pose
+    # with vision in the loop: camera frames taken, dropped, and processed without a pose, the
+    # time without an estimate in the window, the instruments' grade and this run's errors
     perception: dict = field(default_factory=dict)
+    # the actual deviation from the glideslope at the first sample below x0 (y, h, x, t)
+    deviation_at_x0: dict | None = None
 
     def to_dict(self) -> dict:
         return _jsonable(asdict(self))
@@ -119,7 +123,9 @@ def build_scenario(params: Mapping[str, Any], h_f: float):
     from ..controllers import LateralGains, LongitudinalGains
     from ..runner import Scenario
 
-    kw = {k: params[k] for k in SCENARIO_PARAMS if k in params and k != "seed"}
+    kw = {k: params[k] for k in SCENARIO_PARAMS if k in params and k not in ("seed", "deviation")}
+    if "deviation" in params:
+        kw["deviation"] = str(params["deviation"])
     if "seed" in params:
         kw["seed"] = int(params["seed"])
     wind = Wind(direction_deg=float(params.get("wind.direction_deg", 0.0)),
@@ -142,7 +148,7 @@ def build_source(source: str, params: Mapping[str, Any], x0: float = 800.0):
     levels = {k.split(".", 1)[1]: list(v) for k, v in params.items() if k.startswith("levels.")}
     if source == "vision":
         inner = vision_source({k.split(".", 1)[1]: v for k, v in params.items() if k.startswith("camera.")},
-                              {k.split(".", 1)[1]: float(v) for k, v in params.items() if k.startswith("gyro.")})
+                              instruments_of(params))
     elif bounds:
         inner = NoisySource(bounds, mode=str(params.get("noise_mode", "piecewise")),
                             hold_s=float(params.get("noise_hold", 1.0)), x0=x0, levels=levels or None)
@@ -152,20 +158,33 @@ def build_source(source: str, params: Mapping[str, Any], x0: float = 800.0):
     return BiasedSource(bias, inner, x0=x0) if bias else inner
 
 
-def vision_source(camera: Mapping[str, Any], gyro: Mapping[str, float] | None = None):
-    """The vision estimator in the loop (sim/vision), with the camera disturbances and the
-    rate gyros' bias and noise."""
+def instruments_of(params: Mapping[str, Any]):
+    """The instruments of a vision run: the grade (``instruments``: nominal by default) with the
+    errors a campaign chose (``gyro.*``, ``baro.bias_m``, ``gnss.error_x/y``) instead of drawn ones."""
+    from ..instruments import Instruments
+
+    ins = Instruments.of(str(params.get("instruments", "nominal")))
+    changes: dict[str, dict] = {}
+    if any(f"gyro.bias_{a}" in params for a in "pqr"):
+        changes["gyro"] = {"bias_dps": tuple(float(params.get(f"gyro.bias_{a}", 0.0)) for a in "pqr")}
+    if "gyro.noise" in params:
+        changes.setdefault("gyro", {})["noise_density_dps_rthz"] = float(params["gyro.noise"])
+    if "baro.bias_m" in params:
+        changes["baro"] = {"bias_m": float(params["baro.bias_m"])}
+    if "gnss.error_x" in params or "gnss.error_y" in params:
+        changes["gnss"] = {"position_error_m": (float(params.get("gnss.error_x", 0.0)),
+                                                float(params.get("gnss.error_y", 0.0)))}
+    return ins.with_(**changes) if changes else ins
+
+
+def vision_source(camera: Mapping[str, Any], instruments=None):
+    """The vision estimator in the loop (sim/vision), with the camera disturbances and its
+    instruments (nominal unless told)."""
     try:
         from ..vision.source import VisionStateSource
     except ImportError as exc:
         raise InputError(f"the vision estimator is not available ({exc})", "source") from None
-    overrides = {}
-    if gyro:
-        from ..vision.attitude import AttitudeConfig
-
-        overrides["attitude"] = replace(
-            AttitudeConfig(), gyro_bias_dps=tuple(gyro.get(f"bias_{a}", 0.0) for a in "pqr"),
-            gyro_noise_dps=gyro.get("noise", 0.0))
+    overrides = {} if instruments is None else {"instruments": instruments}
     if not camera:
         return VisionStateSource(**overrides)
     from ..camera import Disturbances
@@ -220,7 +239,7 @@ def evaluate(request: RunRequest) -> Outcome:
         sim_s=result.sim_s, wall_s=time.perf_counter() - wall0,
         first_violation=(target.first_violation if target is not None else None),
         decided=[{"id": c.id, "status": c.status, "t": c.t, "x": c.x} for c in hook.decided],
-        perception=_frame_counts(source))
+        perception=_frame_counts(source, result.trace), deviation_at_x0=result.trace.meta.get("deviation_at_x0"))
     record = RunRecord.from_dict(_jsonable(asdict(record)))  # what the record file will hold
     keep = request.keep_trace == "always" or (request.keep_trace == "falsified" and falsified)
     trace = None
@@ -232,7 +251,7 @@ def evaluate(request: RunRequest) -> Outcome:
     return Outcome(record, trace)
 
 
-def _frame_counts(source) -> dict:
+def _frame_counts(source, trace) -> dict:
     """How much of the run the camera gave a pose: a loop that survives a disturbance on its
     instruments alone (no valid frame) is not the camera's success, and the record says so."""
     inner = getattr(source, "inner", source)
@@ -240,8 +259,12 @@ def _frame_counts(source) -> dict:
         return {}
     taken = inner.frames + inner.dropped
     valid = inner.frames - inner.invalid
+    gaps = trace.meta.get("without_estimate") or []
+    d = inner.describe()
     return {"frames": taken, "dropped": inner.dropped, "without_pose": inner.invalid,
-            "valid_share": valid / taken if taken else None}
+            "valid_share": valid / taken if taken else None, "camera_rate_hz": d.get("camera_rate_hz"),
+            "without_estimate_s": sum(g["duration_s"] for g in gaps), "without_estimate_stretches": len(gaps),
+            "instruments": inner.config.instruments.grade, "instrument_errors": d.get("instrument_errors")}
 
 
 def objective_value(objective: str, verdicts) -> float:

@@ -26,10 +26,14 @@ absolute in the state's unit, except ``noise.x`` and ``noise.h``, fractions of x
 height above touchdown as in the paper's Table 2), the noise kind (``noise_mode``
 piecewise | sampled, ``noise_hold`` s), the noise sequence itself (``levels.STATE``, ``count``
 control points in [−1, 1], what an optimiser chooses), a constant bias on what the
-controllers see (``bias.STATE``: a planted perception fault) and the camera disturbances
-with vision in the loop (``camera.FIELD`` of :class:`specmon.sim.camera.Disturbances`), and the rate
-gyros that carry the attitude between frames (``gyro.bias_p`` / ``bias_q`` / ``bias_r``,
-``gyro.noise``, deg/s; exact by default).
+controllers see (``bias.STATE``: a planted perception fault) and, with vision in the loop,
+the camera disturbances (``camera.FIELD`` of :class:`specmon.sim.camera.Disturbances`) and the
+instruments (:mod:`specmon.sim.instruments`): ``instruments`` (nominal, the default, or
+ideal), a chosen gyro bias instead of the drawn one (``gyro.bias_p`` / ``bias_q`` /
+``bias_r``, deg/s) or noise density (``gyro.noise``, deg/s/√Hz), a chosen barometer bias
+(``baro.bias_m``, m, + reads high) and a chosen GNSS error at the hand-over
+(``gnss.error_x``, ``gnss.error_y``, m).  ``deviation`` says how dy, dh act: ``glideslope``
+(the paper's §IV.C procedure, the default) or ``start`` (the start point alone).
 
 Every searched parameter maps one or more coordinates of the unit cube [0, 1]^d, which is
 what the methods work in; :meth:`SearchSpace.values` maps a point back to named values.
@@ -50,7 +54,7 @@ from specmon.errors import InputError
 from ..controllers import LateralGains, LongitudinalGains
 from ..seam import CONTROL_STATES
 
-SCENARIO_PARAMS = ("dy", "dh", "dpsi", "x_far", "speed_ms", "gamma_deg", "seed", "timeout_s")
+SCENARIO_PARAMS = ("dy", "dh", "dpsi", "deviation", "x_far", "speed_ms", "gamma_deg", "seed", "timeout_s")
 WIND_PARAMS = ("wind.direction_deg", "wind.speed_ms", "wind.turbulence")
 TURBULENCE = ("none", "light", "moderate", "severe")
 NOISE_MODES = ("piecewise", "sampled")
@@ -58,12 +62,16 @@ NOISE_MODES = ("piecewise", "sampled")
 CAMERA_PARAMS = ("brightness", "contrast", "blur_px", "noise_std", "visibility_m", "glare",
                  "glare_radius", "latency_s", "drop_prob", "misalignment_roll", "misalignment_pitch",
                  "misalignment_yaw")
-#: the rate gyros that carry the attitude with vision in the loop: bias per axis and white
-#: noise, deg/s (``specmon.sim.vision.attitude.AttitudeConfig``; exact by default, as in the paper)
+#: the instruments of the vision loop (specmon.sim.instruments): chosen errors instead of drawn ones
 GYRO_PARAMS = ("bias_p", "bias_q", "bias_r", "noise")
+INSTRUMENT_PARAMS = ("instruments",) + tuple(f"gyro.{g}" for g in GYRO_PARAMS) + (
+    "baro.bias_m", "gnss.error_x", "gnss.error_y")
+GRADES = ("nominal", "ideal")
+DEVIATIONS = ("glideslope", "start")
 #: noise bounds read as fractions, as the paper's Table 2 writes them (15 %·x, 16 %·(h − h_td))
 RELATIVE_NOISE = ("x", "h")
-CHOICES = {"wind.turbulence": TURBULENCE, "noise_mode": NOISE_MODES}
+CHOICES = {"wind.turbulence": TURBULENCE, "noise_mode": NOISE_MODES, "instruments": GRADES,
+           "deviation": DEVIATIONS}
 INTEGER = {"seed"}
 
 
@@ -72,7 +80,7 @@ def known_parameters() -> tuple[str, ...]:
         f"longitudinal.{f.name}" for f in fields(LongitudinalGains) if f.name != "u_des")
     per_state = tuple(f"{kind}.{s}" for kind in ("noise", "levels", "bias") for s in CONTROL_STATES)
     return (SCENARIO_PARAMS + WIND_PARAMS + gains + per_state + ("noise_mode", "noise_hold")
-            + tuple(f"camera.{c}" for c in CAMERA_PARAMS) + tuple(f"gyro.{g}" for g in GYRO_PARAMS))
+            + tuple(f"camera.{c}" for c in CAMERA_PARAMS) + INSTRUMENT_PARAMS)
 
 
 KNOWN = known_parameters()
@@ -216,9 +224,9 @@ def check_name(name: str, where: str, origin: str) -> None:
     if name not in KNOWN:
         near = [k for k in KNOWN if k.split(".")[-1] == name.split(".")[-1] or k.startswith(name.split(".")[0] + ".")]
         hint = f"; did you mean {', '.join(near[:6])}?" if near else ""
-        raise InputError(f"unknown parameter {name!r}{hint} (known: dy, dh, dpsi, x_far, speed_ms, gamma_deg, seed, "
-                         "wind.*, lateral.*, longitudinal.*, noise.STATE, levels.STATE, bias.STATE, noise_mode, "
-                         "noise_hold, camera.*, gyro.*)", origin, where)
+        raise InputError(f"unknown parameter {name!r}{hint} (known: dy, dh, dpsi, deviation, x_far, speed_ms, "
+                         "gamma_deg, seed, wind.*, lateral.*, longitudinal.*, noise.STATE, levels.STATE, bias.STATE, "
+                         "noise_mode, noise_hold, camera.*, instruments, gyro.*, baro.bias_m, gnss.*)", origin, where)
 
 
 def parse_parameter(name: str, spec: Any, origin: str, where: str) -> Parameter:
@@ -339,7 +347,7 @@ def campaign_from_dict(doc: Mapping[str, Any], origin: str = "options") -> Campa
     if source not in SOURCES:
         raise InputError(f"source must be one of {', '.join(SOURCES)}, got {source!r}", origin, "source")
     names = {p.name for p in params} | set(fixed) | set(levels)
-    cams = sorted(n for n in names if n.startswith(("camera.", "gyro.")))
+    cams = sorted(n for n in names if n.startswith(("camera.", "gyro.", "baro.", "gnss.")) or n == "instruments")
     if cams and source != "vision":
         raise InputError(f"{cams[0]} is part of the vision loop: it needs source = \"vision\"", origin, cams[0])
     if source == "vision" and any(n.startswith(("noise.", "levels.")) for n in names):

@@ -21,39 +21,20 @@ A frame taken ``latency`` before it is processed is compared with the filter's o
 at the exposure time (kept in a short history), and the correction shifts the estimate now
 and the history after it.
 
-:class:`Gyro` is the instrument: the true body rates plus, as configured, a constant bias and
-white noise (off by default: the instruments of the paper's loop are exact, as u and q are).
+The gyros are instruments (:class:`specmon.sim.instruments.GyroModel`: a turn-on bias of
+0.2 °/s per axis and 0.03 °/s/√Hz of noise, the MTi-30's), so the filter's rate noise and
+its bias prior are the gyro's datasheet figures.
 
-Alignment and hand-over: while the aircraft flies on the instruments (above 800 m) their
-attitude (an AHRS, ``instrument_std_deg``) corrects the filter, so the rate biases are learnt
-before vision engages; at engagement the angles are the instruments' with
-``handover_std_deg`` of uncertainty, and from then on only vision corrects them.
+Alignment and hand-over: while the aircraft flies on the instruments (above 800 m) the
+AHRS attitude (its own error: 0.5° in roll and pitch, 1° in heading) corrects the filter,
+so the rate biases are learnt before vision engages; at engagement the angles keep what
+the filter has, with the AHRS's uncertainty, and from then on only vision corrects them.
 
-Why it is on by default (``VisionConfig(fuse_gyros=True)``), measured on the nominal JSBSim
-approach (KARB 06, ``bench/bench_vision.py --only table3``), mean / std of |error| over
-x < 800 m, deg; the paper's Table 3 in brackets:
-
-============  ==================  ==================  ==================
-row           theta               phi                 psi
-============  ==================  ==================  ==================
-vision, PnP   0.050 / 0.079       0.071 / 0.078       0.007 / 0.006
-+ gyros       0.007 / 0.005       0.010 / 0.008       0.002 / 0.001
-(paper)       (0.058 / 0.089)     (0.069 / 0.016)     (0.043 / 0.065)
-baro, PnP     0.039 / 0.039       0.073 / 0.068       0.007 / 0.008
-+ gyros       0.005 / 0.005       0.015 / 0.010       0.003 / 0.003
-(paper)       (0.071 / 0.106)     (0.104 / 0.153)     (0.038 / 0.056)
-============  ==================  ==================  ==================
-
-Roll alone (``angles=("phi",)``) gave phi 0.016 / 0.013 and 0.018 / 0.011 and left theta as
-it was; theta gains most from the gyros during the frames lost just after engagement.  With a
-biased, noisy gyro (``gyro_bias_dps=(0.03, -0.03, 0.02)``, ``gyro_noise_dps=0.02``) phi was
-0.018 / 0.013 and 0.015 / 0.011, theta 0.007 / 0.005 and 0.006 / 0.006: the bias states take
-the bias out.  x, y, h are not filtered; they move with the trajectory (the controllers act on
-a steadier attitude) by as much as any change of the loop moves them, and stay within the
-paper's.  The tuning (``vision_std_per_km_deg`` = 1 deg/km) reflects the PnP roll measured
-open loop on the same trajectory: about 0.03° per frame inside 200 m, 0.08° at 200-600 m and
+The tuning (``vision_std_per_km_deg`` = 1 deg/km) reflects the PnP roll measured open loop
+on the nominal trajectory: about 0.03° per frame inside 200 m, 0.08° at 200-600 m and
 0.2-0.4° at 600-800 m, correlated over about 0.2 s (so worth about three times that in a
-filter at 20 Hz).
+filter at 20 Hz).  What the fusion does in the closed loop, with the instruments' errors,
+is measured in docs/falsify.md (Table 3).
 """
 
 from __future__ import annotations
@@ -74,33 +55,13 @@ class AttitudeConfig:
     # the vision angle's noise the filter assumes: deg, plus deg per km of distance
     vision_std_deg: float = 0.05
     vision_std_per_km_deg: float = 1.0
-    # angle random walk the filter allows for (gyro noise, integration between samples), deg/sqrt(s)
-    rate_noise_deg_sqrt_s: float = 0.02
-    # rate bias: its prior (deg/s) and random walk (deg/s/sqrt(s)); 0 prior: no bias state
-    bias_std_dps: float = 0.05
+    # angle random walk the filter allows for (the gyro's noise density), deg/sqrt(s)
+    rate_noise_deg_sqrt_s: float = 0.03
+    # rate bias: its prior (the gyro's bias repeatability, deg/s) and random walk (deg/s/sqrt(s));
+    # 0 prior: no bias state
+    bias_std_dps: float = 0.2
     bias_walk_dps_sqrt_s: float = 0.0005
-    # before vision engages the instruments' attitude (an AHRS) corrects the filter, with this noise
-    instrument_std_deg: float = 0.1
-    handover_std_deg: float = 0.05  # the attitude's uncertainty when vision takes over
     history_s: float = 1.0  # how far back a late frame may be compared
-    # the instrument (simulation): gyro bias per axis p, q, r (deg/s) and white noise (deg/s a sample)
-    gyro_bias_dps: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    gyro_noise_dps: float = 0.0
-
-
-class Gyro:
-    """Rate gyros: the true p, q, r plus bias and white noise (deg/s)."""
-
-    def __init__(self, cfg: AttitudeConfig, rng: np.random.Generator | None = None):
-        self.bias = np.asarray(cfg.gyro_bias_dps, float)
-        self.noise = float(cfg.gyro_noise_dps)
-        self.rng = rng if rng is not None else np.random.default_rng(0)
-
-    def read(self, p: float, q: float, r: float) -> np.ndarray:
-        out = np.array([p, q, r], float) + self.bias
-        if self.noise > 0:
-            out = out + self.noise * self.rng.standard_normal(3)
-        return out
 
 
 def euler_rates(angles_deg: np.ndarray, pqr_dps: np.ndarray) -> np.ndarray:
@@ -126,7 +87,7 @@ class AttitudeFilter:
         self.fused = np.array([a in cfg.angles for a in ANGLES])
         self.t: float | None = None
 
-    def reset(self, t: float, angles_deg, pqr_dps, angle_std_deg: float = 0.05) -> None:
+    def reset(self, t: float, angles_deg, pqr_dps, angle_std_deg=0.05) -> None:
         cfg = self.cfg
         self.t = t
         self.a = np.asarray(angles_deg, float).copy()  # the angles
@@ -134,15 +95,14 @@ class AttitudeFilter:
         self.w = np.asarray(pqr_dps, float).copy()  # last gyro rates
         # per angle, the 2 x 2 covariance of (angle, bias): p[i] = [[aa, ab], [ab, bb]]
         self.p = np.zeros((3, 2, 2))
-        self.p[:, 0, 0] = angle_std_deg**2
+        self.p[:, 0, 0] = np.broadcast_to(np.asarray(angle_std_deg, float), (3,)) ** 2
         self.p[:, 1, 1] = cfg.bias_std_dps**2
         self.history: deque = deque([(t, self.a.copy())])
 
-    def handover(self, angles_deg, angle_std_deg: float = 0.05) -> None:
-        """Take the attitude at hand-over (and its uncertainty) as the angles, keeping the
-        rate biases learnt so far."""
-        self.a = np.asarray(angles_deg, float).copy()
-        self.p[:, 0, 0] = angle_std_deg**2
+    def handover(self, angle_std_deg) -> None:
+        """Vision takes over: the angles stay what the filter has, with ``angle_std_deg`` (per
+        angle, or one for all) of uncertainty, and the rate biases learnt so far are kept."""
+        self.p[:, 0, 0] = np.broadcast_to(np.asarray(angle_std_deg, float), (3,)) ** 2
         self.p[:, 0, 1] = self.p[:, 1, 0] = 0.0
         self.history = deque([(self.t, self.a.copy())])
 
@@ -184,13 +144,14 @@ class AttitudeFilter:
         d = max(float(distance_m), 0.0) if math.isfinite(distance_m) else 0.0
         return self.cfg.vision_std_deg + self.cfg.vision_std_per_km_deg * d / 1000.0
 
-    def correct(self, t_meas: float, angles_deg, distance_m: float = 0.0, std_deg: float | None = None
-                ) -> np.ndarray:
-        """Take the vision attitude of an image exposed at ``t_meas`` (noise from the distance,
-        or ``std_deg``); returns the innovation."""
+    def correct(self, t_meas: float, angles_deg, distance_m: float = 0.0, std_deg=None) -> np.ndarray:
+        """Take the vision attitude of an image exposed at ``t_meas`` (noise from the distance),
+        or another instrument's attitude with ``std_deg`` (per angle, or one for all);
+        returns the innovation."""
         z = np.asarray(angles_deg, float)
         nu = _wrap(z - self._at(t_meas))
-        r = (self.vision_std(distance_m) if std_deg is None else float(std_deg)) ** 2
+        std = self.vision_std(distance_m) if std_deg is None else np.asarray(std_deg, float)
+        r = np.maximum(np.broadcast_to(std, (3,)), 1e-3) ** 2
         s = self.p[:, 0, 0] + r
         k = self.p[:, :, 0] / s[:, None]  # (3, 2): gains on angle and bias
         da = np.where(self.fused, k[:, 0] * nu, _wrap(z - self.a))  # unfused: the vision angle
@@ -198,7 +159,8 @@ class AttitudeFilter:
         if self.cfg.bias_std_dps > 0:
             self.b = self.b + np.where(self.fused, k[:, 1] * nu, 0.0)
         self.p = self.p - k[:, :, None] * self.p[:, 0, None, :]
-        self.p[~self.fused] = np.diag([r, self.cfg.bias_std_dps**2])
+        for i in np.flatnonzero(~self.fused):
+            self.p[i] = np.diag([r[i], self.cfg.bias_std_dps**2])
         # the history after the exposure moves with the estimate
         for i, (ti, ai) in enumerate(self.history):
             if ti >= t_meas - 1e-9:
@@ -206,4 +168,4 @@ class AttitudeFilter:
         return nu
 
 
-__all__ = ["ANGLES", "AttitudeConfig", "AttitudeFilter", "Gyro", "euler_rates"]
+__all__ = ["ANGLES", "AttitudeConfig", "AttitudeFilter", "euler_rates"]

@@ -66,6 +66,30 @@ def errors_by_distance(data, edges=(-100.0, 20.0, 100.0, 200.0, 400.0, 600.0, 80
     return out
 
 
+def without_estimate(data, x_max: float = 800.0) -> list[dict]:
+    """Every stretch of the window in which the controllers had no valid estimate (``est_valid``
+    false: before the first good frame, after a lost frame or one without a pose): its start
+    and end (time and true x) and its duration (to the next sample)."""
+    d = window(data, x_max)
+    if "est_valid" not in d or not len(d):
+        return []
+    t = d["time"].to_numpy(float)
+    x = d["true_x"].to_numpy(float)
+    bad = ~d["est_valid"].to_numpy(bool)
+    step = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    out, start = [], None
+    for i in range(len(t) + 1):
+        if i < len(t) and bad[i]:
+            if start is None:
+                start = i
+        elif start is not None:
+            end = i - 1
+            out.append({"t_start": float(t[start]), "t_end": float(t[end]), "x_start": float(x[start]),
+                        "x_end": float(x[end]), "duration_s": float(t[end] - t[start] + step)})
+            start = None
+    return out
+
+
 def table3(data, states=STATES, x_max: float = 800.0) -> pd.DataFrame:
     """Rows mean, std; one column per state (Table 3 of the paper)."""
     e = errors(data, states, x_max)

@@ -4,6 +4,17 @@ The paper's scenario (KARB 06, 3° glideslope, TCH 20 ft, start at x_far = 2000 
 on x < 800 m) with ground truth, noisy truth (``--noise y=6.5``) or the vision estimator
 (``--vision``) in the loop; prints the verdicts, writes the trace (``--out``, read back by
 ``specmon check``), the reports and the paper's landing-path figures.
+
+--dy/--dh deviate the approach as the paper does (section IV.C): from x_far down to x0 the
+controllers track the glideslope shifted by (dy, dh), then the original one, so the
+aircraft reaches x0 deviated; --deviation start moves the start point alone (the original
+glideslope is tracked from x_far, and the deviation is gone long before x0). The deviation
+actually measured at x0 is printed and kept in the trace's metadata.
+
+With --vision nothing of the simulator's truth reaches the controllers except through an
+instrument with its error model (rate gyros, AHRS, GNSS, barometer: specmon.sim.instruments,
+each with its source) or a camera frame (30 Hz); --instruments ideal makes them exact, for
+comparison only. --camera FIELD=VALUE disturbs the camera (drop_prob=1: a blind camera).
 """
 
 from __future__ import annotations
@@ -40,7 +51,16 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="steady wind from DIR (deg true) at SPEED (kt unless a unit is given: 240/10kt)")
     p.add_argument("--turbulence", choices=("none", "light", "moderate", "severe"), default="none",
                    help="JSBSim's MIL-F-8785C turbulence severity")
+    p.add_argument("--deviation", choices=("glideslope", "start"), default="glideslope",
+                   help="how --dy/--dh act: glideslope (the paper's: the shifted glideslope down to x0, "
+                        "the default) or start (the start point alone)")
     p.add_argument("--vision", action="store_true", help="vision estimator in the loop (sim/vision)")
+    p.add_argument("--instruments", choices=("nominal", "ideal"), default="nominal",
+                   help="with --vision: the instruments' error models (nominal, the default) or exact "
+                        "instruments (ideal, for comparison)")
+    p.add_argument("--camera", action="append", default=[], metavar="FIELD=VALUE",
+                   help="with --vision: a camera disturbance (blur_px, noise_std, visibility_m, glare, "
+                        "brightness, latency_s, drop_prob, misalignment_roll/pitch/yaw); repeatable")
     p.add_argument("--spec", default="paper", help="specification file or bundled name (default paper)")
     p.add_argument("--vso", default=None, help="V_so (default: the aircraft profile's; c310: the Baron 58's 74.8 kt)")
     p.add_argument("--timeout", type=float, default=150.0, help="simulated seconds before giving up")
@@ -81,15 +101,27 @@ def state_source(args):
     from specmon.sim.seam import TruthSource
 
     bounds = parse_noise(args.noise)
+    if not args.vision and (args.camera or args.instruments != "nominal"):
+        raise InputError("--camera and --instruments are for the vision loop: add --vision",
+                         "--camera" if args.camera else "--instruments")
     if args.vision:
         if bounds:
             raise InputError("cannot be combined with --noise (noise perturbs the truth, not the estimate)", "--vision")
-        try:
-            from specmon.sim.vision.source import VisionStateSource
-        except ImportError as exc:
-            raise InputError(f"the vision estimator is not available ({exc}); "
-                             "run without --vision for ground truth in the loop", "--vision") from None
-        return VisionStateSource()
+        from specmon.sim.falsify.evaluate import instruments_of, vision_source
+        from specmon.sim.falsify.space import CAMERA_PARAMS
+
+        camera = {}
+        for item in args.camera:
+            name, sep, value = item.partition("=")
+            name = name.strip()
+            if not sep or name not in CAMERA_PARAMS:
+                raise InputError(f"expected FIELD=VALUE with FIELD one of {', '.join(CAMERA_PARAMS)}, got {item!r}",
+                                 "--camera")
+            try:
+                camera[name] = float(value)
+            except ValueError:
+                raise InputError(f"{name}: {value!r} is not a number", "--camera") from None
+        return vision_source(camera, instruments_of({"instruments": args.instruments}))
     if bounds:
         return NoisySource(bounds, mode=args.noise_mode, hold_s=args.noise_hold)
     return TruthSource()
@@ -136,8 +168,8 @@ def run(args) -> int:
     if not 0.0 < args.x_far <= 20000.0:
         raise InputError(f"x_far must be in (0, 20000] m, got {args.x_far:g}", "--x-far")
     scenario = Scenario(runway=args.runway, aircraft=args.aircraft, x_far=args.x_far, dy=args.dy, speed_ms=speed,
-                        dh=args.dh, dpsi=args.dpsi, seed=args.seed, wind=parse_wind(args.wind, args.turbulence),
-                        timeout_s=args.timeout, h_f=h_f)
+                        dh=args.dh, dpsi=args.dpsi, deviation=args.deviation, seed=args.seed,
+                        wind=parse_wind(args.wind, args.turbulence), timeout_s=args.timeout, h_f=h_f)
     source = state_source(args)
     hooks = []
     online = _online_hook(spec, values, args.stop_on_violation)
@@ -159,9 +191,11 @@ def run(args) -> int:
     verdicts = flight.approaches[0].verdicts
     flight.approaches[0].notes.insert(0, (
         f"simulated: {scenario.aircraft}{' (the Baron 58 stand-in)' if scenario.aircraft == 'c310' else ''}, "
-        f"{speed:.1f} m/s approach, source {source.name}, "
+        f"{speed:.1f} m/s approach, source {getattr(source, 'label', source.name)}, "
         f"stop: {result.stop_reason}, {result.sim_s:.1f} s simulated in {result.wall_s:.2f} s"))
     _print(flight, verdicts, result, online)
+    for line in run_notes(trace):
+        print(line)
     if args.out:
         trace.to_csv(args.out)
     if args.figures:
@@ -171,6 +205,47 @@ def run(args) -> int:
             print(f"figure: {path}")
     _reports(flight, spec, args)
     return 1 if any(v.status == "violated" for v in verdicts) else 0
+
+
+def run_notes(trace) -> list[str]:
+    """What a reader of a simulated run needs beside the verdicts: the deviation at x0 and,
+    with vision in the loop, the camera, the instruments and every stretch without an estimate."""
+    meta = trace.meta
+    out = []
+    dev = meta.get("deviation_at_x0")
+    if dev:
+        out.append(f"deviation at x0 (first sample below {meta.get('window_from_x', 800):g} m): y {dev['y']:+.2f} m, "
+                   f"h {dev['h']:+.2f} m from the glideslope ({meta['scenario'].get('deviation', 'glideslope')} "
+                   f"procedure, dy {meta['scenario']['dy']:g} m, dh {meta['scenario']['dh']:g} m)")
+    src = meta.get("state_source", {})
+    if "frames" in src:
+        rate = src.get("camera_rate_hz")
+        out.append(f"camera: {src['frame_rate_hz']:g} Hz configured, "
+                   + (f"{rate:.1f} Hz measured, " if rate else "")
+                   + f"{src['frames'] + src['frames_dropped']} frames after the hand-over: "
+                   f"{src['frames_with_pose']} with a pose, {src['frames_invalid']} without, "
+                   f"{src['frames_dropped']} dropped")
+        ins = src.get("instruments", {})
+        err = src.get("instrument_errors", {})
+        if ins.get("grade") == "ideal":
+            out.append("instruments: IDEAL (exact gyros, AHRS, GNSS, barometer): a comparison, not the aircraft")
+        elif err:
+            out.append("instruments: nominal (specmon.sim.instruments); this run's errors: gyro bias "
+                       + "/".join(f"{v:+.3f}" for v in err["gyro_bias_dps"]) + " °/s, AHRS "
+                       + "/".join(f"{v:+.2f}" for v in err["ahrs_error_deg"]) + " ° at the hand-over, GNSS "
+                       + "/".join(f"{v:+.1f}" for v in err["gnss_error_m"])
+                       + f" m, barometer {err['baro_bias_m']:+.2f} m (learnt: {src.get('baro_bias_estimate_m', float('nan')):+.2f} m)")
+    gaps = meta.get("without_estimate") or []
+    if "frames" in src:
+        if gaps:
+            total = sum(g["duration_s"] for g in gaps)
+            shown = ", ".join(f"t {g['t_start']:.2f}-{g['t_end']:.2f} s (x {g['x_start']:.0f} to {g['x_end']:.0f} m)"
+                              for g in gaps[:6])
+            out.append(f"no estimate in the window: {len(gaps)} stretch(es), {total:.2f} s in all: {shown}"
+                       + (f", and {len(gaps) - 6} more" if len(gaps) > 6 else ""))
+        else:
+            out.append("no estimate in the window: never (every sample had a valid estimate)")
+    return out
 
 
 def _print(flight, verdicts, result, online) -> None:
