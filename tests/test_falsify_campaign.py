@@ -92,3 +92,17 @@ def test_a_vision_sweep_records_how_many_frames_gave_a_pose(tmp_path):
     assert noisy["frames"] == noisy["without_pose"] and noisy["valid_share"] == 0.0
     (row,) = result.sweep
     assert row["valid_share"] == {0.0: clean["valid_share"], 50.0: 0.0}
+
+
+def test_a_table2_sweep_with_corners_reports_both(tmp_path):
+    """Breach tries the corners first: a constant +10 m/s on u breaks Φ1, five random
+    piecewise-constant sequences of the same bound average out."""
+    c = campaign_from_dict({"kind": "sweep", "budget": 50, "fixed": {"noise_mode": "piecewise", "noise_hold": 1.0},
+                            "sweep": {"samples": 2, "corners": True, "levels": {"noise.u": [2.0, 10.0]}}})
+    result = run_campaign(c, tmp_path)
+    (row,) = result.sweep
+    assert row["tolerable"] == 2.0 and row["failing"] == 10.0 and row["failed_specs"] == ["phi1"]
+    assert row["random"] == {"tolerable": 10.0, "failing": None, "failed_specs": []}
+    corner = [r for r in result.records if r.params.get("levels.u") == [1.0] and r.params["noise.u"] == 10.0]
+    assert len(corner) == 1 and corner[0].falsified
+    assert len(result.records) == 8  # per level: the two corners, then the two seeds

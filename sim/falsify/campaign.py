@@ -213,31 +213,50 @@ def run_campaign(campaign: Campaign, out: str | Path | None = None, executor=Non
 
 def _sweep(runner: _Runner, c: Campaign) -> list[dict]:
     """For each swept parameter: its levels in order, ``sweep_samples`` seeds each (or a search of
-    the noise sequence with the campaign's method when the space has ``levels.STATE``)."""
+    the noise sequence with the campaign's method when the space has ``levels.STATE``), with the
+    two corners first when ``sweep_corners``.  A level fails when any of its runs falsifies;
+    with corners the row also says what the random sequences alone gave (``random``), and the
+    sweep goes on until they fail too."""
     rows = []
     for name, levels in c.sweep_levels.items():
         t0, first_index = time.perf_counter(), runner.next_index
-        tolerable, failing, failed_specs, valid = None, None, set(), {}
+        searched = any(p.name == "levels." + name.split(".", 1)[-1] for p in c.space.parameters)
+        corners = c.sweep_corners and name.startswith("noise.") and not searched
+        found = {"all": [None, None, set()], "random": [None, None, set()]}  # tolerable, failing, specs
+        valid = {}
         for level in levels:
             runs = _sweep_level(runner, c, name, level)
             shares = [r.perception["valid_share"] for r in runs if (r.perception or {}).get("valid_share") is not None]
             if shares:  # with vision in the loop: how much of the approach the camera gave a pose
                 valid[level] = min(shares)
-            hits = [r for r in runs if r.falsified]
-            if hits:
-                failing = level
-                failed_specs = {k for r in hits for k, s in r.statuses.items() if s == "violated" and k != "phi"}
+            for kind, pool in (("all", runs), ("random", [r for r in runs if not _is_corner(r)])):
+                entry = found[kind]
+                if entry[1] is not None:
+                    continue
+                hits = [r for r in pool if r.falsified]
+                if hits:
+                    entry[1] = level
+                    entry[2] = {k for r in hits for k, s in r.statuses.items() if s == "violated" and k != "phi"}
+                else:
+                    entry[0] = level
+            if found["random" if corners else "all"][1] is not None or runner.stop:
                 break
-            tolerable = level
-            if runner.stop:
-                break
-        rows.append({"parameter": name, "tolerable": tolerable, "failing": failing,
-                     "failed_specs": sorted(failed_specs), "runs": runner.next_index - first_index,
-                     "valid_share": valid,
-                     "wall_s": time.perf_counter() - t0, "complete": failing is not None or not runner.stop})
+        tolerable, failing, failed_specs = found["all"]
+        row = {"parameter": name, "tolerable": tolerable, "failing": failing,
+               "failed_specs": sorted(failed_specs), "runs": runner.next_index - first_index,
+               "valid_share": valid, "wall_s": time.perf_counter() - t0,
+               "complete": failing is not None or not runner.stop}
+        if corners:
+            r_tol, r_fail, r_specs = found["random"]
+            row["random"] = {"tolerable": r_tol, "failing": r_fail, "failed_specs": sorted(r_specs)}
+        rows.append(row)
         if runner.stop == "budget":
             break
     return rows
+
+
+def _is_corner(record: RunRecord) -> bool:
+    return any(k.startswith("levels.") for k in record.params) and "seed" not in record.params
 
 
 def _sweep_level(runner: _Runner, c: Campaign, name: str, level) -> list[RunRecord]:
@@ -259,8 +278,10 @@ def _sweep_level(runner: _Runner, c: Campaign, name: str, level) -> list[RunReco
             pass
         return [runner.records[i] for i in range(start, runner.next_index)]
     start = runner.next_index
+    batch = [{**base, f"levels.{state}": [sign]} for sign in (1.0, -1.0)] if c.sweep_corners and state else []
+    batch += [{**base, "seed": s} for s in range(c.sweep_samples)]
     try:
-        runner.evaluate_values([{**base, "seed": s} for s in range(c.sweep_samples)])
+        runner.evaluate_values(batch)
     except SearchStop:
         pass
     return [runner.records[i] for i in range(start, runner.next_index)]

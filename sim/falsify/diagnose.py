@@ -138,6 +138,8 @@ class Diagnosis:
     counterfactual: dict  # statuses, objective, stop reason of the truth-in-the-loop run
     evidence: list[str] = field(default_factory=list)
     within_budgets: bool = False
+    # every stretch of the window without a valid estimate (the trace's, before and after the violation)
+    without_estimate: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -217,6 +219,12 @@ def diagnose(trace, record: RunRecord, request: RunRequest, budgets=None,
     evidence.append(f"counterfactual (same parameters, ground truth in the loop): {request.objective} {cf_status}"
                     + (f" ({', '.join(cf_specs)} violated)" if cf_specs else "")
                     + f", objective {counterfactual.objective:.3g}, stop {counterfactual.stop_reason}")
+    gaps = list(trace.meta.get("without_estimate") or [])
+    if gaps:
+        total = sum(g["duration_s"] for g in gaps)
+        evidence.append(f"no estimate in the window: {len(gaps)} stretch(es), {total:.2f} s in all — "
+                        + ", ".join(f"t {g['t_start']:.2f}–{g['t_end']:.2f} s (x {g['x_start']:.0f} → "
+                                    f"{g['x_end']:.0f} m)" for g in gaps))
     monitor = perception_monitor_verdicts(trace)
     if monitor:
         bad = [f"{m['state']} (first at t = {m['first_violation']['t']:.2f} s, {m['time_outside_s']:.2f} s outside)"
@@ -236,7 +244,7 @@ def diagnose(trace, record: RunRecord, request: RunRequest, budgets=None,
     return Diagnosis(record.index, cause, ({"spec": request.objective} | v) if v else None, excursions,
                      {"statuses": counterfactual.statuses, "objective": counterfactual.objective,
                       "stop_reason": counterfactual.stop_reason, "first_violation": counterfactual.first_violation},
-                     evidence, within)
+                     evidence, within, gaps)
 
 
 def perception_monitor_verdicts(trace) -> list[dict]:

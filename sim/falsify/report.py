@@ -63,14 +63,19 @@ def summary_rows(result: CampaignResult) -> list[tuple[str, str]]:
 
 def sweep_table(result: CampaignResult, paper: dict | None = None) -> str:
     rows = []
+    corners = any("random" in row for row in result.sweep)
+    level = lambda v, none="—": _fmt(v) if v is not None else none  # noqa: E731
     for row in result.sweep:
         ref = (paper or {}).get(row["parameter"], ("", ""))
-        rows.append((row["parameter"], _fmt(row["tolerable"]) if row["tolerable"] is not None else "—",
-                     _fmt(row["failing"]) if row["failing"] is not None else "none failed",
-                     ", ".join(row["failed_specs"]) or "—", ref[0], ref[1], row["runs"], f"{row['wall_s']:.0f} s",
+        rnd = row.get("random") or {}
+        extra = (level(rnd.get("tolerable")), level(rnd.get("failing"), "none failed")) if corners else ()
+        rows.append((row["parameter"], level(row["tolerable"]), level(row["failing"], "none failed"),
+                     ", ".join(row["failed_specs"]) or "—", *extra, ref[0], ref[1], row["runs"],
+                     f"{row['wall_s']:.0f} s",
                      " ".join(f"{_fmt(k)}: {v * 100:.0f} %" for k, v in (row.get("valid_share") or {}).items())))
-    return _table(rows, ("parameter", "tolerable (here)", "first failing", "fails", "paper", "paper fails",
-                         "runs", "wall", "frames with a pose, per level (vision)"))
+    head = ("parameter", "tolerable (here)", "first failing", "fails")
+    head += ("random only: tolerable", "random only: first failing") if corners else ()
+    return _table(rows, head + ("paper", "paper fails", "runs", "wall", "frames with a pose, per level (vision)"))
 
 
 def diagnosis_html(d: Diagnosis, cex: Path | None, base: Path) -> str:
@@ -114,9 +119,10 @@ def write_campaign_html(result: CampaignResult, path: str | Path, figures: Seque
         sections.append(("Tolerable levels, one parameter at a time", sweep_table(result, paper_sweep)))
     if region is not None:
         paper = result.campaign.paper_region
-        rows = [(k, f"[{a:g}, {b:g}]", f"[{paper[k][0]:g}, {paper[k][1]:g}]" if k in paper else "—")
+        rows = [(k, f"[{a:.1f}, {b:.1f}]", f"[{paper[k][0]:g}, {paper[k][1]:g}]" if k in paper else "—")
                 for k, (a, b) in region.items()]
-        sections.append(("Acceptable region", _table(rows, ("parameter", "here", "the paper's"))))
+        sections.append(("Acceptable region (deviations at x0, m)",
+                         _table(rows, ("deviation", "here", "the paper's"))))
     for fig in figures:
         data = base64.b64encode(Path(fig).read_bytes()).decode()
         sections.append((Path(fig).stem, f'<img alt="{html.escape(Path(fig).stem)}" '
@@ -131,8 +137,10 @@ def write_campaign_html(result: CampaignResult, path: str | Path, figures: Seque
     for index, cex in sorted(result.counterexamples.items())[:limit]:
         r = records[index]
         params = ", ".join(f"{k} = {_fmt(v)}" for k, v in r.params.items())
-        body = (f"<p>run {index + 1}: {html.escape(params)}</p><p>stop: {html.escape(r.stop_reason)}; statuses: "
-                f"{html.escape(json.dumps(r.statuses))}</p>")
+        dev = r.deviation_at_x0
+        at_x0 = (f"; deviation at x0: y {dev['y']:+.2f} m, h {dev['h']:+.2f} m" if dev else "")
+        body = (f"<p>run {index + 1}: {html.escape(params)}{html.escape(at_x0)}</p><p>stop: "
+                f"{html.escape(r.stop_reason)}; statuses: {html.escape(json.dumps(r.statuses))}</p>")
         if index in diagnoses:
             body += diagnosis_html(diagnoses[index], cex, base)
         else:

@@ -198,6 +198,9 @@ class Campaign:
     description: str = ""
     grid_steps: int = 5  # default steps for a grid over a range without its own
     sweep_samples: int = 5  # kind = sweep: runs (seeds) per level
+    # kind = sweep over noise.STATE: also fly the two corners (the constant sequences +bound and
+    # -bound) at each level, before the seeds
+    sweep_corners: bool = False
     sweep_levels: Mapping[str, tuple] = field(default_factory=dict)  # kind = sweep
     paper_region: Mapping[str, tuple[float, float]] = field(default_factory=dict)  # for plots
     origin: str = "options"  # the file it came from
@@ -210,7 +213,7 @@ class Campaign:
             "grid_steps": self.grid_steps, "parameters": [p.to_dict() for p in self.space.parameters],
             "fixed": dict(self.fixed), "sweep_samples": self.sweep_samples,
             "sweep_levels": {k: list(v) for k, v in self.sweep_levels.items()},
-        }
+        } | ({"sweep_corners": True} if self.sweep_corners else {})
 
 
 OBJECTIVES = ("phi", "phi1", "phi2", "phi3", "phi4", "phi5")
@@ -319,9 +322,17 @@ def campaign_from_dict(doc: Mapping[str, Any], origin: str = "options") -> Campa
         raise InputError(f"{', '.join(both)} both searched and fixed", origin, "fixed")
     levels: dict[str, tuple] = {}
     samples = 5
+    corners = False
     if kind == "sweep":
         sweep = doc.get("sweep") or {}
+        unknown_sweep = sorted(set(sweep) - {"samples", "levels", "corners"})
+        if unknown_sweep:
+            raise InputError(f"unknown key(s) {', '.join(unknown_sweep)}; [sweep] has samples, levels, corners",
+                             origin, "sweep")
         samples = sweep.get("samples", 5)
+        corners = sweep.get("corners", False)
+        if not isinstance(corners, bool):
+            raise InputError("corners must be true or false", origin, "sweep.corners")
         if not isinstance(samples, int) or samples < 1:
             raise InputError(f"samples must be an integer >= 1, got {samples!r}", origin, "sweep.samples")
         for k, v in (sweep.get("levels") or {}).items():
@@ -370,7 +381,7 @@ def campaign_from_dict(doc: Mapping[str, Any], origin: str = "options") -> Campa
         space=SearchSpace(params), fixed=fixed, kind=kind, source=source, method=method, budget=budget,
         objective=objective, stop_at_first=doc.get("stop_at_first", False), early_stop=doc.get("early_stop", True),
         seed=int(doc.get("seed", 0)), spec=str(doc.get("spec", "paper")), description=str(doc.get("description", "")),
-        grid_steps=int(doc.get("grid_steps", 5)), sweep_samples=samples, sweep_levels=levels,
+        grid_steps=int(doc.get("grid_steps", 5)), sweep_samples=samples, sweep_levels=levels, sweep_corners=corners,
         paper_region=region, origin=origin)
 
 

@@ -46,7 +46,9 @@ def window(data, x_max: float = 800.0) -> pd.DataFrame:
 
 
 def errors(data, states=STATES, x_max: float = 800.0) -> pd.DataFrame:
-    """|estimate - truth| per state on the window."""
+    """|estimate - truth| per state on the window (of several runs pooled, for a list)."""
+    if isinstance(data, (list, tuple)):
+        return pd.concat([errors(one, states, x_max) for one in data], ignore_index=True)
     d = window(data, x_max)
     return pd.DataFrame({s: (d["est_" + s] - d["true_" + s]).abs() for s in states
                          if "est_" + s in d and "true_" + s in d})
@@ -96,17 +98,22 @@ def table3(data, states=STATES, x_max: float = 800.0) -> pd.DataFrame:
     return pd.DataFrame({"mean": e.mean(), "std": e.std(ddof=0)}).T
 
 
-def table3_beside_paper(runs: dict[str, object], states=STATES, x_max: float = 800.0) -> pd.DataFrame:
-    """Our tables (``{"vision": trace, "vision + h_baro": trace}``) with the paper's rows beside them."""
+def table3_beside_paper(runs: dict, states=STATES, x_max: float = 800.0) -> pd.DataFrame:
+    """Our tables with the paper's rows beside them.  ``runs`` maps a label (``"vision"``,
+    ``"vision + h_baro"``) or a (label, source) pair (``("vision", "nominal instruments")``)
+    to a trace or a list of traces (pooled)."""
     rows = []
-    for label, data in runs.items():
+    done = set()
+    for key, data in runs.items():
+        label, source = key if isinstance(key, tuple) else (key, "specmon")
         ours = table3(data, states, x_max)
         for stat in ("mean", "std"):
-            rows.append({"run": label, "source": "specmon", "stat": stat} | ours.loc[stat].to_dict())
-            if label in PAPER_TABLE3:
+            if label in PAPER_TABLE3 and (label, stat) not in done:
                 paper = PAPER_TABLE3[label]
                 rows.append({"run": label, "source": "paper", "stat": stat}
                             | {s: paper[s][0 if stat == "mean" else 1] for s in states if s in paper})
+                done.add((label, stat))
+            rows.append({"run": label, "source": source, "stat": stat} | ours.loc[stat].to_dict())
     return pd.DataFrame(rows).set_index(["run", "stat", "source"])
 
 

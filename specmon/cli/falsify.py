@@ -240,29 +240,48 @@ def report(result, out: Path, args, budgets=None) -> None:
     paper_sweep = {f"noise.{k}": v for k, v in PAPER.items()}
     if result.sweep:
         vision = any(row.get("valid_share") for row in result.sweep)
-        print(f"  {'parameter':22s} {'tolerable':>9s} {'first failing':>13s}  {'fails':12s} {'paper':>18s} "
-              f"{'paper fails':>11s}  runs" + ("  frames with a pose, first → last level" if vision else ""))
+        corners = any("random" in row for row in result.sweep)
+        if corners:
+            print("  (with the corners: each level also flies the constant sequences +bound and -bound; "
+                  "'random only' is what the random sequences alone gave)")
+        print(f"  {'parameter':22s} {'tolerable':>9s} {'first failing':>13s}  {'fails':12s} "
+              + (f"{'random only: tolerable':>22s} {'failing':>8s}  " if corners else "")
+              + f"{'paper':>18s} {'paper fails':>11s}  runs" + ("  frames with a pose, first → last level" if vision else ""))
+    def level(v, none: str = "—") -> str:
+        return none if v is None else f"{v:g}"
+
     for row in result.sweep:
         paper, paper_spec = paper_sweep.get(row["parameter"], ("", ""))
-        print(f"  {row['parameter']:22s} {row['tolerable']!s:>9s} {row['failing']!s:>13s}  "
-              f"{','.join(row['failed_specs']) or '—':12s} {paper:>18s} {paper_spec:>11s}  {row['runs']:>4}"
+        rnd = row.get("random")
+        print(f"  {row['parameter']:22s} {level(row['tolerable']):>9s} {level(row['failing'], 'none'):>13s}  "
+              f"{','.join(row['failed_specs']) or '—':12s} "
+              + (f"{level(rnd['tolerable']):>22s} {level(rnd['failing'], 'none'):>8s}  " if rnd
+                 else ("" if not corners else " " * 33))
+              + f"{paper:>18s} {paper_spec:>11s}  {row['runs']:>4}"
               + (f"  {_share_span(row.get('valid_share') or {})}" if vision else "")
               + ("" if row["complete"] else " (budget spent)"))
     figures, region = [], None
     names = [p.name for p in c.space.parameters]
     if c.kind == "search" and {"dy", "dh"} <= set(names) and c.method == "grid" and result.records:
-        fig = satisfaction_figure(result.records, out / "satisfaction.png", title=f"{c.name}: satisfaction over dy, dh",
-                                  paper_region=c.paper_region)
+        fig = satisfaction_figure(result.records, out / "deviations.png", specs=("phi",), paper_region=c.paper_region,
+                                  title=f"{c.name}: Φ over the deviations at x0 (Figure 12)")
         figures.append(fig)
+        figures.append(satisfaction_figure(result.records, out / "satisfaction.png", paper_region=c.paper_region,
+                                           title=f"{c.name}: each specification over the deviations at x0 "
+                                                 "(Figure 13)"))
         figures.append(robustness_figure(result.records, out / "robustness.png",
                                          title=f"{c.name}: worst normalised margin over dy, dh"))
         region = acceptable_region(result.records)
+        paper = c.paper_region
         if region:
-            paper = c.paper_region
-            print("acceptable region here: " + ", ".join(f"{k} ∈ [{a:g}, {b:g}]" for k, (a, b) in region.items())
+            print("acceptable region here (deviations at x0): "
+                  + ", ".join(f"{k} ∈ [{a:.1f}, {b:.1f}] m" for k, (a, b) in region.items())
                   + (("; the paper's: " + ", ".join(f"{k} ∈ [{a:g}, {b:g}]" for k, (a, b) in paper.items()))
                      if paper else ""))
-        print(f"figure: {fig}")
+        else:
+            print("acceptable region here: none (the run nearest the origin is not satisfied)")
+        for path in figures:
+            print(f"figure: {path}")
     diagnoses = {}
     if not args.no_diagnose and result.counterexamples:
         budgets, notes = budgets or load_budgets(args.budgets)
