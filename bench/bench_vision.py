@@ -2,7 +2,6 @@
 Table 3 beside the paper, and the error table under image disturbances.
 
     python bench/bench_vision.py                 # fps + loop speed + Table 3 (a few minutes)
-    python bench/bench_vision.py --only table3 --seeds 5   # Table 3: nominal and ideal instruments
     python bench/bench_vision.py --disturbances  # + the disturbance sweep (synthetic approach)
     python bench/bench_vision.py --only fps
     python bench/bench_vision.py --only disturbances --out out/vision
@@ -75,21 +74,20 @@ def bench_fps(runway) -> dict:
             "peer_full_frame_sift_fps": 1.0 / peer_s, "stack_build_s": build_s, "references": len(stack)}
 
 
-def run_loop(use_baro: bool, truth: bool = False, grade: str = "nominal", seed: int = 0):
+def run_loop(use_baro: bool, truth: bool = False):
     import cv2
 
-    from specmon.sim.instruments import Instruments
     from specmon.sim.runner import Scenario, run_approach
     from specmon.sim.seam import TruthSource
     from specmon.sim.vision.source import VisionStateSource
 
     cv2.setNumThreads(1)
-    src = TruthSource() if truth else VisionStateSource(use_baro=use_baro, instruments=Instruments.of(grade))
+    src = TruthSource() if truth else VisionStateSource(use_baro=use_baro)
     if not truth:
         from specmon.runways import RunwayDatabase
-        src.reset(RunwayDatabase.bundled().get("KARB/06"), seed)  # build the reference stack outside the timing
+        src.reset(RunwayDatabase.bundled().get("KARB/06"), 0)  # build the reference stack outside the timing
     t0, c0 = time.perf_counter(), time.process_time()
-    res = run_approach(Scenario(seed=seed), source=src)
+    res = run_approach(Scenario(), source=src)
     res.cpu_s = time.process_time() - c0
     return res, time.perf_counter() - t0
 
@@ -137,8 +135,6 @@ def main(argv=None) -> int:
     ap.add_argument("--only", choices=["fps", "loop", "table3", "disturbances"], default=None)
     ap.add_argument("--disturbances", action="store_true")
     ap.add_argument("--out", type=Path, default=None, help="write the tables here (CSV)")
-    ap.add_argument("--seeds", type=int, default=1,
-                    help="Table 3 over this many runs (seeds 0..N-1: the instruments' drawn errors), pooled")
     args = ap.parse_args(argv)
     from specmon.runways import RunwayDatabase
     from specmon.sim.vision.diagnostics import monitor_table, perception_monitor, table3_beside_paper
@@ -161,29 +157,27 @@ def main(argv=None) -> int:
         truth, wall_t = run_loop(False, truth=True)
         print(f"truth in the loop: {truth.sim_s:.1f} s simulated in {wall_t:.1f} s wall "
               f"({truth.sim_s / wall_t:.1f} simulated s per wall s)")
-        from specmon.sim.judge import judge
+        for label, baro in (("vision", False), ("vision + h_baro", True)):
+            res, wall = run_loop(baro)
+            runs[label] = res.trace
+            from specmon.sim.judge import judge
 
-        grades = ("nominal", "ideal") if args.only == "table3" else ("nominal",)
-        for grade in grades:
-            for label, baro in (("vision", False), ("vision + h_baro", True)):
-                for seed in range(args.seeds):
-                    res, wall = run_loop(baro, grade=grade, seed=seed)
-                    runs.setdefault((label, f"specmon, {grade} instruments"), []).append(res.trace)
-                    verdicts = " ".join(f"{v.id}:{v.status}" for v in judge(res.trace))
-                    print(f"{label}, {grade} instruments, seed {seed}: {res.sim_s:.1f} s simulated in {wall:.1f} s "
-                          f"wall, {res.cpu_s:.1f} s CPU ({res.sim_s / wall:.2f} simulated s per wall s, "
-                          f"{res.sim_s / res.cpu_s:.2f} per CPU s), stop {res.stop_reason}; {verdicts}", flush=True)
+            verdicts = " ".join(f"{v.id}:{v.status}" for v in judge(res.trace))
+            print(f"{label} in the loop: {res.sim_s:.1f} s simulated in {wall:.1f} s wall, {res.cpu_s:.1f} s CPU "
+                  f"({res.sim_s / wall:.2f} simulated s per wall s, {res.sim_s / res.cpu_s:.2f} per CPU s), "
+                  f"stop {res.stop_reason}; {verdicts}")
     if runs and args.only in (None, "table3"):
         t3 = table3_beside_paper(runs)
-        print(f"\nTable 3: mean and std of |estimate - truth|, x < 800 m (JSBSim approach, KARB 06, "
-              f"{args.seeds} run(s) pooled per row: seeds 0..{args.seeds - 1})")
+        print("\nTable 3: mean and std of |estimate - truth|, x < 800 m (nominal JSBSim approach, KARB 06)")
         print(t3.round(3).to_string())
-        for (label, source), traces in runs.items():
-            print(f"\nperception monitor ({label}, {source}, seed 0), Table 2 bounds:")
-            print(monitor_table(perception_monitor(traces[0])).round(3).to_string())
+        for label, tr in runs.items():
+            print(f"\nperception monitor ({label}), Table 2 bounds:")
+            print(monitor_table(perception_monitor(tr)).round(3).to_string())
         if args.out:
             args.out.mkdir(parents=True, exist_ok=True)
             t3.to_csv(args.out / "table3.csv")
+            for label, tr in runs.items():
+                tr.to_csv(args.out / f"trace_{label.replace(' + ', '_').replace(' ', '_')}.csv")
     if args.disturbances or args.only == "disturbances":
         sweep = disturbance_sweep(runway, LEVELS)
         print("\nerrors under disturbances (synthetic perturbed glidepath 850 m to -30 m, 20 Hz, barometer on):")

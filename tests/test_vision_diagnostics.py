@@ -31,6 +31,11 @@ def test_table3_is_mean_and_std_of_absolute_errors_on_the_window():
     assert t3.loc["mean", "h"] == pytest.approx(e.mean()) and t3.loc["std", "h"] == pytest.approx(e.std())
     both = table3_beside_paper({"vision": d})
     assert both.loc[("vision", "mean", "paper"), "x"] == PAPER_TABLE3["vision"]["x"][0]
+    # several sources beside one paper row, runs pooled
+    rows = table3_beside_paper({("vision", "nominal"): [d, d], ("vision", "ideal"): d})
+    assert list(rows.xs("mean", level="stat").index) == [("vision", "paper"), ("vision", "nominal"),
+                                                         ("vision", "ideal")]
+    assert rows.loc[("vision", "mean", "nominal"), "h"] == pytest.approx(t3.loc["mean", "h"])
 
 
 def test_monitor_says_when_and_how_far():

@@ -168,3 +168,21 @@ def test_nominal_approach_with_vision_satisfies_the_five_specifications():
     assert all(v.status == "satisfied" for v in verdicts), [(v.id, v.status) for v in verdicts]
     t3 = table3(result.trace)
     assert t3.loc["mean", "x"] < 6.0 and t3.loc["mean", "h"] < 1.0
+
+
+def test_a_pose_off_the_prediction_is_refused_unless_the_camera_insists():
+    from specmon.sim.camera import Pose
+
+    src = _source()
+    fly(src, karb(), x0=320.0, x1=280.0, rate_hz=20.0)
+    t, u = src.t_last, 50.0
+    x, y = src._dead_reckon(t, u)
+    assert src._plausible(Pose(x + 3.0, y + 1.0, 20.0), t, u)  # a frame's noise
+    assert not src._plausible(Pose(x, y + 26.0, 20.0), t, u)  # a false registration (measured, see the docstring)
+    # a GNSS error far beyond its model (12 m at the hand-over): the camera wins within a second
+    from specmon.sim.instruments import GnssModel
+
+    ins = Instruments().with_(gnss=GnssModel(position_error_m=(0.0, 12.0)))
+    d = fly(_source(instruments=ins), karb(), x0=320.0, x1=220.0, rate_hz=20.0)
+    late = d[d.true_x < 250.0]
+    assert (late.est_y - late.true_y).abs().max() < 2.0

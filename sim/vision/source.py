@@ -21,6 +21,14 @@ order.  What the controllers get:
   u and the *estimated* attitude: x' = -u cos θ, y' = -u cos θ sin ψ (ψ positive nose
   right, y positive left).
 
+Each frame's pose is checked against the source's own prediction (the last fix dead-reckoned,
+its uncertainty grown by the GNSS velocity's and the AHRS heading's errors since): one further
+than ``gate_sigma`` standard deviations is a false registration and is refused; after
+``gate_patience`` refusals in a row the camera is believed (the prediction is then what is
+wrong: an instrument error beyond its model).  (Measured: 0.6 s after a hand-over with the AHRS heading
+1.5° off, the estimator's own gate, widened by the frames lost since, let a pose 26 m off
+in y through and Φ2 failed; the source's gate refuses it.)
+
 The estimate is valid (``valid`` and the trace's ``est_valid``) only when the newest frame
 gave a pose: from the hand-over to the first good frame it is not (``mode == 'prior'``,
 the hand-over prior dead-reckoned), nor after a frame that was dropped or gave no pose
@@ -64,6 +72,15 @@ class VisionConfig:
     # the frames' heights that calibrate the barometer's bias: their noise (m, m per km)
     vision_height_std_m: tuple[float, float] = (0.3, 3.0)
     baro_feedback_std_m: float = 1.0  # the barometer feeds the pose once its height is known to this
+    # a frame's pose further from the source's own prediction than this many standard deviations
+    # is refused (a false registration the estimator's looser gates let through)
+    gate_sigma: float = 4.0
+    # ... unless that many poses in a row were refused: then the prediction is what is wrong
+    # (an instrument error beyond its model) and the camera is believed
+    gate_patience: int = 15
+    # the noise of a frame's x and y: m plus a fraction of the distance (Table 3 by distance)
+    pose_std_x: tuple[float, float] = (2.0, 0.015)
+    pose_std_y: tuple[float, float] = (0.3, 0.002)
     # attitude: the vision angles fused with the rate gyros (:mod:`.attitude`), or as they come
     fuse_gyros: bool = True
     attitude: AttitudeConfig = field(default_factory=AttitudeConfig)
@@ -119,8 +136,10 @@ class VisionStateSource:
         self.last_est = None
         self.last_readings: Readings | None = None
         self.prior: Pose | None = None
-        self.frames = self.dropped = self.invalid = 0
+        self.frames = self.dropped = self.invalid = self.refused = 0
+        self.refused_in_row = 0
         self.t_last = None
+        self.fix_std = (0.0, 0.0)  # std of x, y at the last fix (the prior, then each accepted pose)
 
     def describe(self) -> dict:
         """What the trace's metadata records about this source."""
@@ -137,6 +156,7 @@ class VisionStateSource:
             taken = self.frames + self.dropped
             span = (self.t_last - self.t_engaged) if self.t_engaged is not None and self.t_last is not None else 0.0
             out |= {"frames": self.frames, "frames_dropped": self.dropped, "frames_invalid": self.invalid,
+                    "frames_refused": self.refused,
                     "frames_with_pose": self.frames - self.invalid,
                     "camera_rate_hz": taken / span if span > 0 else None,
                     "references": len(self.stack), "instrument_errors": self.instruments.errors(),
@@ -211,6 +231,8 @@ class VisionStateSource:
         self.estimator.reset(x_hint=x, prior=self.prior)
         self.last, self.last_t, self.last_good_t = self.prior, t, t
         self.dr = [x, y, t]
+        sigma = self.config.instruments.gnss.position_std_m
+        self.fix_std = (sigma, sigma)
         self.attitude.handover(self.ahrs_std)
         self.next_frame_t = t  # the first frame at the hand-over
 
@@ -237,16 +259,42 @@ class VisionStateSource:
         self.frames += 1
         self.last_est = est
         self.frame_ok = est.valid
-        if not est.valid:
+        if est.valid and self.refused_in_row < cfg.gate_patience and not self._plausible(est.pose, tk, r.u):
+            # refused (the estimator keeps its own state: if it was right, it says so again)
+            self.refused += 1
+            self.refused_in_row += 1
+            self.frame_ok = False
+            self.last_est = replace(est, valid=False, reason="off the prediction")
+        elif est.valid:
+            self.refused_in_row = 0
+        if not self.frame_ok:
             self.invalid += 1
             return
         self.had_pose = True
         self.last, self.last_t, self.last_good_t = est.pose, tk, tk
         self.dr = [est.pose.x, est.pose.y, tk]
+        self.fix_std = (self._std(cfg.pose_std_x, est.pose.x), self._std(cfg.pose_std_y, est.pose.x))
         v = est.pose_vision or est.pose
         self.attitude.correct(tk, (v.phi, v.theta, v.psi), v.x)
         if cfg.use_baro:
             self.height.update_reference(tk, v.h, v.x)
+
+    @staticmethod
+    def _std(model: tuple[float, float], distance: float) -> float:
+        return model[0] + model[1] * max(float(distance), 0.0)
+
+    def _plausible(self, pose: Pose, t: float, u: float) -> bool:
+        """Whether ``pose`` is within ``gate_sigma`` of the dead-reckoned prediction: the last
+        fix's uncertainty, grown by the speed's (x) and the heading's (y) since, and the frame's."""
+        cfg = self.config
+        x_dr, y_dr = self._dead_reckon(t, u)
+        age = max(t - self.last_t, 0.0)
+        yaw = math.radians(float(cfg.instruments.ahrs.yaw_std_deg))
+        sx = math.hypot(math.hypot(self.fix_std[0], cfg.instruments.gnss.velocity_std_ms * age),
+                        self._std(cfg.pose_std_x, x_dr))
+        sy = math.hypot(math.hypot(self.fix_std[1], u * yaw * age), self._std(cfg.pose_std_y, x_dr))
+        k = cfg.gate_sigma
+        return abs(pose.x - x_dr) <= k * sx and abs(pose.y - y_dr) <= k * sy
 
     def _output(self, t: float, r: Readings) -> AircraftState:
         cfg = self.config
