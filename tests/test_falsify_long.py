@@ -20,10 +20,14 @@ def test_the_441_run_truth_grid(tmp_path):
         ex.close()
     assert len(result.records) == 441 and result.stop in ("budget", "method finished")
     assert all(r.stop_reason == "h<=h_f" for r in result.records)  # early_stop = false: every Φi decided
-    centre = next(r for r in result.records if r.params == {"dy": 0.0, "dh": 0.0})
+    centre = next(r for r in result.records if r.params["dy"] == 0.0 and r.params["dh"] == 0.0)
     assert centre.statuses["phi"] == "satisfied"
+    # the paper's procedure: the deviation at x0 is the commanded one (the shifted glideslope is tracked)
+    assert all(abs(r.deviation_at_x0["y"] - r.params["dy"]) < 0.5 for r in result.records)
     region = acceptable_region(result.records)
     assert region["dy"][0] <= 0 <= region["dy"][1] and region["dh"][0] <= 0 <= region["dh"][1]
+    # measured (docs/falsify.md): Φ2 bounds y to about ±4 m at x0; h holds over the whole grid
+    assert -5.0 < region["dy"][0] < -3.0 and 3.0 < region["dy"][1] < 5.0 and region["dh"][1] - region["dh"][0] > 19
     assert satisfaction_figure(result.records, tmp_path / "s.png", paper_region=c.paper_region).stat().st_size > 10_000
 
 

@@ -88,7 +88,7 @@ def satisfaction_figure(records: Sequence[RunRecord], path: str | Path, px: str 
 
     cols = min(3, len(specs))
     rows = (len(specs) + cols - 1) // cols
-    fig = Figure(figsize=(4.4 * cols, 4.0 * rows + 0.6), dpi=90)
+    fig = Figure(figsize=(max(4.4 * cols, 6.4), 4.0 * rows + (1.2 if cols == 1 else 0.6)), dpi=90)
     FigureCanvasAgg(fig)
     region = acceptable_region(records, px, py)
     measured = True
@@ -115,9 +115,9 @@ def satisfaction_figure(records: Sequence[RunRecord], path: str | Path, px: str 
     handles += [Patch(fill=False, color="black", label="acceptable region (here)")]
     if paper_region:
         handles += [Patch(fill=False, ls="--", color="navy", label="the paper's region")]
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9)
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles) if cols > 1 else 3, fontsize=9)
     fig.suptitle(title or "satisfaction over the deviations at x0")
-    fig.tight_layout(rect=(0, 0.06, 1, 0.95))
+    fig.tight_layout(rect=(0, 0.06 if cols > 1 else 0.13, 1, 0.95))
     path = Path(path)
     fig.savefig(path)
     return path
