@@ -22,6 +22,7 @@ import pandas as pd
 
 from specmon import signals as S
 from specmon.errors import InputError
+from specmon.runways import haversine_m
 from specmon.trace import Finding, Trace
 
 GZIP_MAGIC = b"\x1f\x8b"
@@ -259,16 +260,6 @@ def first_text(values: pd.Series | None) -> str | None:
 
 
 # --- cheap unit checks -------------------------------------------------------------------------
-EARTH_RADIUS_M = 6371008.8
-
-
-def _distance_m(lat1, lon1, lat2, lon2):
-    p1, p2 = np.radians(lat1), np.radians(lat2)
-    a = (np.sin((p2 - p1) / 2) ** 2
-         + np.cos(p1) * np.cos(p2) * np.sin(np.radians(lon2 - lon1) / 2) ** 2)
-    return 2 * EARTH_RADIUS_M * np.arcsin(np.sqrt(np.clip(a, 0.0, 1.0)))
-
-
 def _pairs(t: np.ndarray, span_s: float) -> tuple[np.ndarray, np.ndarray]:
     """Index pairs (i, j) with j the first sample at least ``span_s`` after i (time order
     assumed only locally; pairs going backwards or spanning long gaps are left out)."""
@@ -295,7 +286,7 @@ def speed_ratio(t, lat, lon, speed) -> float | None:
     i, j = _pairs(t, 10.0)
     if i.size < 5:
         return None
-    dist = _distance_m(lat[i], lon[i], lat[j], lon[j])
+    dist = haversine_m(lat[i], lon[i], lat[j], lon[j])
     from_pos = dist / (t[j] - t[i])
     reported = 0.5 * (speed[i] + speed[j])
     ok = np.isfinite(from_pos) & np.isfinite(reported) & (from_pos > 15.0)  # moving, not taxiing
@@ -448,6 +439,40 @@ class Column:
     factor: float = 1.0
 
 
+def si_columns(frame: pd.DataFrame, lines: np.ndarray, path: str, time_column: str,
+               signals: dict[str, Column]) -> dict[str, np.ndarray]:
+    """The signals of ``frame`` in SI units (time as POSIX seconds), with ``line`` per row;
+    a value that is not a number, a time or a true/false is an error naming line and column."""
+    columns: dict[str, object] = {S.TIME: posix_time(frame[time_column], lines, time_column, path)}
+    for name, col in signals.items():
+        if col.name not in frame:
+            continue
+        if name == S.ONGROUND:
+            columns[name] = boolean(frame[col.name], lines, col.name, path)
+        else:
+            columns[name] = numeric(frame[col.name], lines, f"column {col.name!r}", path, col.unit) * col.factor
+    columns[S.LINE] = lines
+    for name, limit in ((S.LAT, 90.0), (S.LON, 180.0)):
+        if name in signals:
+            check_range(columns.get(name), limit, lines, signals[name].name, path)
+    return columns
+
+
+def check_units(trace: Trace, signals: dict[str, Column], path: str) -> None:
+    """The cheap unit checks of one aircraft's samples: speed against positions, altitude
+    against the vertical rate, and the altitude's range."""
+    part = trace.data
+    speed = signals.get(S.GROUNDSPEED)
+    if speed and speed.unit in SPEED_UNITS:
+        check_speed_units(trace, speed.name, speed.unit, path)
+    if S.ALT in signals and S.VERTICAL_RATE in signals and signals[S.ALT].unit in LENGTH_UNITS:
+        check_altitude_units(trace, signals[S.ALT].name, signals[S.ALT].unit,
+                             signals[S.VERTICAL_RATE].name, path)
+    if S.ALT in part and signals.get(S.ALT) and signals[S.ALT].unit in LENGTH_UNITS:
+        check_altitude_range(part[S.ALT].to_numpy(float, na_value=np.nan), signals[S.ALT].name,
+                             signals[S.ALT].unit, path)
+
+
 def traces_from_table(table: Table, path: str, fmt: str, time_column: str,
                       signals: dict[str, Column], text: dict[str, str],
                       alt_datum: str = "pressure", meta: dict | None = None,
@@ -459,18 +484,7 @@ def traces_from_table(table: Table, path: str, fmt: str, time_column: str,
     """
     frame, lines = table.frame, table.lines
     require_samples(len(frame), path, f"line {table.header_line + 1}")
-    columns: dict[str, object] = {S.TIME: posix_time(frame[time_column], lines, time_column, path)}
-    for name, col in signals.items():
-        if col.name not in frame:
-            continue
-        if name == S.ONGROUND:
-            columns[name] = boolean(frame[col.name], lines, col.name, path)
-        else:
-            columns[name] = numeric(frame[col.name], lines, f"column {col.name!r}", path, col.unit) * col.factor
-    columns[S.LINE] = lines
-    for name, limit in ((S.LAT, 90.0), (S.LON, 180.0)):
-        check_range(columns.get(name), limit, lines, signals[name].name, path)
-    data = pd.DataFrame(columns)
+    data = pd.DataFrame(si_columns(frame, lines, path, time_column, signals))
     key = text.get("icao24") if split_column == "icao24" else split_column
     groups = split_by(frame[key] if key and key in frame else None, len(frame))
     traces = []
@@ -483,14 +497,6 @@ def traces_from_table(table: Table, path: str, fmt: str, time_column: str,
                                       for k, c in text.items()) if v is not None}
         trace = Trace(part, source=path, format=fmt, aircraft=aircraft, alt_datum=alt_datum,
                       meta=dict(meta or {}))
-        speed = signals.get(S.GROUNDSPEED)
-        if speed and speed.unit in SPEED_UNITS:
-            check_speed_units(trace, speed.name, speed.unit, path)
-        if S.ALT in signals and S.VERTICAL_RATE in signals and signals[S.ALT].unit in LENGTH_UNITS:
-            check_altitude_units(trace, signals[S.ALT].name, signals[S.ALT].unit,
-                                 signals[S.VERTICAL_RATE].name, path)
-        if S.ALT in part and signals.get(S.ALT) and signals[S.ALT].unit in LENGTH_UNITS:
-            check_altitude_range(part[S.ALT].to_numpy(float, na_value=np.nan), signals[S.ALT].name,
-                                 signals[S.ALT].unit, path)
+        check_units(trace, signals, path)
         traces.append(finish(trace, path, table.findings))
     return traces
