@@ -230,7 +230,8 @@ class InstrumentSet:
         self._baro_history: deque = deque()
 
     def errors(self) -> dict:
-        """The errors drawn for this run (what the trace's metadata records)."""
+        """The errors of this run: the constant ones, and the slowly varying ones (AHRS, GNSS) as
+        they are now (the vision source records them at the hand-over)."""
         return {"gyro_bias_dps": [float(v) for v in self.gyro_bias], "baro_bias_m": self.baro_bias,
                 "ahrs_error_deg": [float(v) for v in self.ahrs_error.value],
                 "gnss_error_m": [float(v) for v in self.gnss_error.value]}

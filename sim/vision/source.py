@@ -136,6 +136,7 @@ class VisionStateSource:
         self.last_est = None
         self.last_readings: Readings | None = None
         self.prior: Pose | None = None
+        self.handover_errors: dict | None = None  # the instruments' errors when vision took over
         self.frames = self.dropped = self.invalid = self.refused = 0
         self.refused_in_row = 0
         self.t_last = None
@@ -159,7 +160,8 @@ class VisionStateSource:
                     "frames_refused": self.refused,
                     "frames_with_pose": self.frames - self.invalid,
                     "camera_rate_hz": taken / span if span > 0 else None,
-                    "references": len(self.stack), "instrument_errors": self.instruments.errors(),
+                    "references": len(self.stack),
+                    "instrument_errors": self.handover_errors or self.instruments.errors(),
                     "baro_bias_estimate_m": self.height.bias,
                     "handover": None if self.prior is None else
                     {"t": self.t_engaged, "prior": dict(zip(("x", "y", "h", "phi", "theta", "psi"),
@@ -225,6 +227,7 @@ class VisionStateSource:
     def _hand_over(self, t: float, r: Readings) -> None:
         """Vision takes over, seeded with the instruments' pose (GNSS, barometer, AHRS)."""
         self.engaged, self.t_engaged = True, t
+        self.handover_errors = self.instruments.errors()
         a = self.attitude.angles
         x, y = r.gnss_xy
         self.prior = Pose(x, y, self.height.height(t), *a)
