@@ -29,6 +29,9 @@ def parse(*argv):
     (["--speed", "fast"], "--speed: cannot read 'fast'"),
     (["--x-far", "-5"], "--x-far: x_far must be in (0, 20000]"),
     (["--aircraft", "ball", "--vso", "40kt"], "--aircraft: JSBSim could not trim ball at 50.0 m/s"),
+    (["--instruments", "ideal"], "--instruments: --camera and --instruments are for the vision loop"),
+    (["--vision", "--camera", "fog=3"], "--camera: expected FIELD=VALUE with FIELD one of"),
+    (["--vision", "--camera", "drop_prob=lots"], "--camera: drop_prob: 'lots' is not a number"),
 ])
 def test_bad_options_are_one_line_errors(argv, message):
     with pytest.raises(InputError) as exc:

@@ -17,11 +17,15 @@ specification, as Breach does, and tell why each counterexample fails.
 
 A campaign is data: a TOML file (or a bundled name, see --list) naming the parameters to
 search with their ranges (initial deviations dy, dh, speed, wind, controller gains, noise
-bounds and sequences per state, a bias on what the controllers see, camera disturbances
-with vision in the loop) and the rest held fixed; options override the file, and
---param/--fix alone declare a campaign without a file. Each run flies the paper's approach
-with the online monitor attached and stops once the objective's verdict is violated
-(--no-early-stop flies every run to its end, for plots of every Φi).
+bounds and sequences per state, a bias on what the controllers see, and with vision in the
+loop the camera disturbances and the instruments' errors) and the rest held fixed; options
+override the file, and --param/--fix alone declare a campaign without a file. Each run flies
+the paper's approach with the online monitor attached and stops once the objective's
+verdict is violated (--no-early-stop flies every run to its end, for plots of every Φi).
+dy, dh deviate the approach by the paper's procedure (the shifted glideslope down to x0;
+deviation=start moves the start point alone), and each run records its deviation at x0.
+With vision in the loop the instruments have their error models (instruments=ideal makes
+them exact, for comparison).
 
 Methods: grid, corners, uniform, sobol, halton (scrambled quasi-random), annealing (scipy
 dual annealing), nelder-mead (Breach's global Nelder-Mead: corners and quasi-random seeds,
@@ -29,10 +33,12 @@ then local Nelder-Mead from the best), cma (CMA-ES, pip install cma). The object
 worst normalised margin of Φ1..Φ5 (or of the chosen Φi): negative on a falsifying run.
 
 Everything goes to --out DIR: runs.jsonl (every run: parameters, robustness and verdict per
-specification, stop reason, wall time), counterexamples/cex-N.csv (trace files, replayed bit
-for bit by `specmon sim --replay`), the figures and report.html (summary, plots, and each
-counterexample's diagnosis: which perception errors left their budget, when, and whether
-the same run with ground truth in the loop still fails: perception, controller or both).
+specification, stop reason, wall time, deviation at x0), counterexamples/cex-N.csv (trace
+files, replayed bit for bit by `specmon sim --replay`), the figures (for a dy, dh grid: each
+run at its deviation at x0, as the paper's Figures 12-13, and the acceptable region) and
+report.html (summary, plots, and each counterexample's diagnosis: which perception errors
+left their budget, when, every stretch without an estimate, and whether the same run with
+ground truth in the loop still fails: perception, controller or both).
 Running the same command again resumes from runs.jsonl without redoing finished runs.
 
 Runs go in parallel on the local cores (--jobs), or on a Dask cluster (--scheduler); the
