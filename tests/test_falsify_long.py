@@ -11,6 +11,7 @@ from specmon.sim.falsify.figures import acceptable_region, satisfaction_figure
 pytestmark = pytest.mark.long
 
 
+@pytest.mark.timeout(1800)  # 441 runs: 269 s on 2 loaded workers, more when the machine is busier
 def test_the_441_run_truth_grid(tmp_path):
     c = load_campaign("grid-truth")
     ex = LocalExecutor()
