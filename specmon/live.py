@@ -72,7 +72,7 @@ class LiveConfig:
     gate_height_m: float = 1000 * FT
     from_x_m: float | None = None  # the paper's window instead of the height gate
     wind: tuple[float, float] | None = None  # (from deg true, m/s): Φ1 on airspeed
-    max_gap_s: float | None = None  # None: as offline, max(5 s, 3 sampling periods)
+    max_gap_s: float | None = None  # None: as offline, 3 sampling periods (specmon.quality.max_gap)
     stale_after_s: float = 2.0
     vanish_after_s: float = 60.0
     history_s: float = 180.0  # samples kept before establishment (for the offline report)
@@ -769,7 +769,7 @@ class LiveSession:
         x, y, h = frame.position(cols[S.LAT], cols[S.LON], alt, lead.runway)
         aligned = lead.alignment.aligned(x, y, h, lead.alignment.relative(cols[S.TRACK]))
         t = cols[S.TIME]
-        runs = approach.runs_of(aligned & np.isfinite(x), t)
+        runs = approach.runs_of(aligned & np.isfinite(x), t, x)
         if not runs:
             return None
         start = lead.window.t_start if math.isfinite(lead.window.t_start) else t[-1]

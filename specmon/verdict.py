@@ -181,9 +181,16 @@ def unseen_start(x: float, h: float | None = None) -> str:
     return f"the track starts inside the window (first sample at {where}): what came before it is unseen"
 
 
-def gap_in_data(seconds: float, x: float) -> str:
-    """A gap longer than the maximum gap, at the sample before it (x of that sample)."""
-    return f"gap of {seconds:.0f} s in the data at x = {x:.0f} m"
+def gate_in_gap(seconds: float) -> str:
+    """The gate was passed during a gap in the data before the window's first sample."""
+    return f"gap of {seconds:.0f} s in the data before the window's first sample, where the gate was passed"
+
+
+def gap_in_data(seconds: float, x: float, missing: int = 0) -> str:
+    """A gap longer than the maximum gap, at the sample before it (x of that sample);
+    ``missing``: the samples in it that have a time but no position or height."""
+    holes = f" ({missing} samples with missing values)" if missing else ""
+    return f"gap of {seconds:.0f} s in the data{holes} at x = {x:.0f} m"
 
 
 def blockers(needs: Iterable[str], unavailable: Mapping[str, str], present: Iterable[str]) -> list[str]:
