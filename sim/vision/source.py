@@ -253,7 +253,7 @@ class VisionStateSource:
         """One frame exposed at ``tk`` (the image is ``latency_s`` older than the system believes)."""
         cfg = self.config
         seen = self._pose_at(tk - cfg.disturbances.latency_s)
-        image = self.scene.render(self.true_camera, seen, cfg.disturbances, self.rng_noise)
+        image = self.scene.view(self.true_camera, seen, cfg.disturbances, self.rng_noise)
         # the barometer's height goes into the pose once its bias is known well enough (before
         # that a bias of metres would pull the pose, and the jump gates would throw it out)
         h_baro = self.height.height(tk) if cfg.use_baro and self.height.height_std() < cfg.baro_feedback_std_m else None
