@@ -84,7 +84,7 @@ def test_live_ends_a_level_pass_as_no_approach(tmp_path):
         events += session.tick(session.clock)
     events += session.close()
     (done,) = [e for e in events if isinstance(e, Completed)]
-    assert done.reason.startswith("not an approach: level flight") and done.verdicts == []
+    assert done.not_judged.startswith("not an approach: level flight") and done.verdicts == []
 
 
 REAL = sorted(p for p in OPENSKY.glob("*.csv") if not p.name.startswith("WZZ1305")) + [FR24]
