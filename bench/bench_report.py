@@ -27,7 +27,7 @@ from rich.console import Console  # noqa: E402
 
 from specmon.adapters import read_tracks  # noqa: E402
 from specmon.aircraft import profile  # noqa: E402
-from specmon.check import CheckOptions, check_trace  # noqa: E402
+from specmon.checker import CheckOptions, check_trace  # noqa: E402
 from specmon.errors import InputError  # noqa: E402
 from specmon.report import html as H  # noqa: E402
 from specmon.report import render_flight, to_json, write_html, write_junit  # noqa: E402

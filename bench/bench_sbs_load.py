@@ -37,7 +37,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from specmon.adapters.sbs import SampleAssembler, format_msg, parse_line, state_vector_messages  # noqa: E402
-from specmon.check import CheckOptions, check_trace  # noqa: E402
+from specmon.checker import CheckOptions, check_trace  # noqa: E402
 from specmon.errors import InputError  # noqa: E402
 from specmon.live import Completed, Established, LiveConfig, LiveSession  # noqa: E402
 from specmon.runways import RunwayDatabase  # noqa: E402

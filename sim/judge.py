@@ -1,7 +1,7 @@
 """The specifications on a simulated run, through the same pipeline as ``specmon check``.
 
 A run's trace is already in the runway frame with its runway and its window
-(``meta["window_from_x"]``: x < x0, the paper's), so :func:`specmon.check.check_trace`
+(``meta["window_from_x"]``: x < x0, the paper's), so :func:`specmon.checker.check_trace`
 judges it as one approach from x0 to h ≤ h_f; ``specmon check run.csv`` reading the trace
 file back goes through the same function and gives the same verdicts.  A run that stopped
 before h ≤ h_f (timeout, a hook's early stop) leaves the end open: unknown, not satisfied.
@@ -37,7 +37,7 @@ def vso_of(aircraft: str) -> float:
 def check(trace: Trace, spec: Spec | str = "paper", vso_ms: float | None = None,
           overrides: dict | None = None):
     """The run judged as ``specmon check`` judges a trace file: a FlightResult."""
-    from specmon.check import CheckOptions, check_trace
+    from specmon.checker import CheckOptions, check_trace
 
     spec = load_spec(spec) if isinstance(spec, str) else spec
     if vso_ms is not None:

@@ -21,9 +21,7 @@ def __getattr__(name: str):
     if name in _API:
         from . import api
 
-        # specmon.check and specmon.stats are also modules (the checker, the statistics): the
-        # API makes them callable (see specmon/api.py), and importing it has bound them here
-        return globals().get(name) or getattr(api, name)
+        return getattr(api, name)
     raise AttributeError(f"module 'specmon' has no attribute {name!r}")
 
 

@@ -5,7 +5,7 @@ velocity along the aircraft's x axis where the attitude is known (the paper's u)
 logged airspeed (MAVLink VFR_HUD, DataFlash ARSP, ULog airspeed, readsb IAS) where a sample
 has one; else the ground speed along the approach plus the headwind component of a given
 surface wind; else the ground speed along the approach alone.  The offline checker
-(:mod:`specmon.check`) applies it to a framed trace's columns, the live session to each
+(:mod:`specmon.checker`) applies it to a framed trace's columns, the live session to each
 framed sample.
 """
 

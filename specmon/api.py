@@ -12,10 +12,8 @@ readers of :mod:`specmon.adapters` to the checker, the fleet run and the statist
 
 from __future__ import annotations
 
-import importlib
 import math
 import os
-import types
 from collections.abc import Iterable
 from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
@@ -25,7 +23,7 @@ from typing import Any
 import pandas as pd
 
 from . import __version__
-from .check import CheckOptions
+from .checker import CheckOptions
 from .errors import InputError
 from .fleet import FlightCutter, FleetProgress, datum_hint, needs_datum, run_fleet
 from .result import FlightResult
@@ -202,7 +200,7 @@ def _from_flights(flights: list[FlightResult], opts: CheckOptions) -> Results:
 def _check_frames(frames: list, opts: CheckOptions) -> Results:
     """State vectors held in memory: cut into flights by aircraft and gaps, judged here."""
     from .adapters.dataset import frame_batch
-    from .check import check_trace
+    from .checker import check_trace
     from .errors import NoApproachError
 
     flights: list[FlightResult] = []
@@ -332,8 +330,8 @@ def _options_key(opts: CheckOptions) -> dict:
 # --- statistics --------------------------------------------------------------------------------
 def stats(results, **kwargs):
     """Approach statistics of ``results`` (a :class:`Results`, its ``to_pandas()`` table, or a
-    results directory): see :class:`specmon.stats.Stats`."""
-    from .stats import Stats
+    results directory): see :class:`specmon.fleet_stats.Stats`."""
+    from .fleet_stats import Stats
 
     if isinstance(results, Results):
         return Stats.of(results.approaches, results.flights_table, **kwargs)
@@ -344,16 +342,5 @@ def stats(results, **kwargs):
     raise InputError(f"cannot make statistics of a {type(results).__name__}: give specmon.check's results, "
                      "their to_pandas() table or a results directory")
 
-
-class _CallableModule(types.ModuleType):
-    """A module that is also the API function of its name (see the module docstring)."""
-
-    def __call__(self, *args, **kwargs):
-        return _API_FUNCTIONS[self.__name__](*args, **kwargs)
-
-
-_API_FUNCTIONS = {"specmon.check": check, "specmon.stats": stats}
-for _name in _API_FUNCTIONS:
-    importlib.import_module(_name).__class__ = _CallableModule
 
 __all__ = ["check", "stats", "Results", "options", "check_dataset"]

@@ -306,7 +306,7 @@ def _iso(t: float) -> str:
 @dataclass
 class Judged:
     """What a worker sends back for one flight: rows, not traces (they stay where they were cut),
-    and, for a flight whose datum is unresolved, its prepared track (:class:`specmon.check.Prepared`:
+    and, for a flight whose datum is unresolved, its prepared track (:class:`specmon.checker.Prepared`:
     cleaned and cut into approaches), so that judging it again with a lent datum skips that part."""
 
     flight_id: str
@@ -315,14 +315,14 @@ class Judged:
     datum: list[DatumSample]
     needs_datum: bool
     seconds: dict[str, float] = field(default_factory=dict)
-    prepared: object | None = None  # specmon.check.Prepared, only when needs_datum
+    prepared: object | None = None  # specmon.checker.Prepared, only when needs_datum
 
 
 def judge_flights(items: list, opts, hints: dict[str, Datum] | None = None) -> list[Judged]:
     """Judge a batch of flights (a worker's task: local process or Dask): traces, or (with
     ``hints``, the datum lent to a flight by flight id) the prepared tracks of flights judged
     before."""
-    from .check import Prepared, judge_prepared, prepare
+    from .checker import Prepared, judge_prepared, prepare
     from .results_table import approach_rows, flight_row
 
     out = []

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Iterator, Protocol
 
 from . import signals as S
-from .check import CheckOptions, check_trace
+from .checker import CheckOptions, check_trace
 from .errors import InputError
 from .live import Completed, Established, Event, LiveSession, VerdictChange
 from .result import FlightResult

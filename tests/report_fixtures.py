@@ -2,7 +2,7 @@
 
 Built with the real monitor (``specmon.monitor.evaluate``) on a synthetic final approach
 in the runway frame, so the verdicts, margins and envelopes the writers read are the ones
-the pipeline produces.  The real-flight tests use ``specmon.check`` on the OpenSky files.
+the pipeline produces.  The real-flight tests use ``specmon.checker`` on the OpenSky files.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from specmon.adapters import mavlink_log
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.errors import InputError
 from specmon.runways import runway_from_file
 from specmon.spec import load_spec

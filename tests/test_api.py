@@ -83,7 +83,7 @@ def test_bad_sources_are_one_line_errors():
 
 @pytest.mark.long
 def test_traffic_flight_and_traffic_straight_in(tmp_path):
-    """The `traffic` extra in a fresh virtualenv: a Flight and a Traffic passed to specmon.check.
+    """The `traffic` extra in a fresh virtualenv: a Flight and a Traffic passed to specmon.checker.
 
     Long: it installs traffic and its dependencies (pandas below 3, which traffic 2.13 needs)."""
     venv = tmp_path / "venv"

@@ -9,7 +9,7 @@ from specmon.adapters import read_tracks
 from specmon import signals as S
 from specmon.approach import find_approaches
 from specmon.aircraft import profile
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.errors import NoApproachError
 from specmon.quality import clean
 from specmon.runways import RunwayDatabase

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from specmon.adapters import read_tracks
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.runways import runway_from_file
 from specmon.spec import load_spec
 

@@ -12,7 +12,7 @@ import pytest
 from specmon import signals as S
 from specmon.adapters import read_tracks
 from specmon.aircraft import profile
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.errors import InputError
 from specmon.crosscheck import cross_check
 from specmon.verdict import SATISFIED

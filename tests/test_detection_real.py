@@ -12,7 +12,7 @@ import pytest
 from specmon import frame
 from specmon.adapters import read_tracks
 from specmon.aircraft import profile
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.errors import NoApproachError
 from specmon.glidepath import vertical_profile
 from specmon.live import Completed, LiveConfig, LiveSession

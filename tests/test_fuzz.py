@@ -30,7 +30,7 @@ from datapaths import FR24, MAVLINK, OPENSKY, REPO
 from specmon import signals as S
 from specmon.adapters import read_tracks
 from specmon.aircraft import profile
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.cli import main
 from specmon.errors import InputError
 from specmon.quality import clean

@@ -15,7 +15,7 @@ from specmon import signals as S
 from specmon.adapters import read_tracks
 from specmon.aircraft import profile
 from specmon.approach import _runs
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.spec import load_spec
 
 VLG8018 = OPENSKY / "VLG8018_20211007.csv"

@@ -16,7 +16,7 @@ import pytest
 from datapaths import FR24, MAVLINK, OPENSKY, REPO
 from specmon import signals as S
 from specmon.adapters import read_tracks
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.cli import main
 from specmon.errors import InputError
 from specmon.runways import runway_from_file

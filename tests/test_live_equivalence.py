@@ -20,7 +20,7 @@ import pytest
 from specmon import signals as S
 from specmon.adapters import read_tracks
 from specmon.approach import qnh_datum
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.errors import InputError
 from specmon.live import MSL, NOT_AN_APPROACH, Completed, LiveConfig, LiveSession
 from specmon.runways import Runway, RunwayDatabase, destination, runway_from_file

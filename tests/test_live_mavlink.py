@@ -11,7 +11,7 @@ import pytest
 
 from specmon.adapters import mavlink_log
 from specmon.adapters.live_mavlink import MavlinkLink, TlogRecorder, connection_device
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.errors import InputError
 from specmon.live import Completed, Established, LiveConfig, LiveSession, Stale, VerdictChange
 from specmon.runways import RunwayDatabase, runway_from_file

@@ -15,7 +15,7 @@ import pytest
 
 from specmon import signals as S
 from specmon.adapters import mavlink_log
-from specmon.check import CheckOptions
+from specmon.checker import CheckOptions
 from specmon.errors import InputError
 from specmon.live import LiveConfig, LiveSession
 from specmon.live_run import Arrival, LiveRun

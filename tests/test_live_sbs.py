@@ -10,7 +10,7 @@ import pytest
 
 from specmon.adapters import opensky
 from specmon.adapters.sbs import SampleAssembler, SbsError, SbsFeed, parse_line
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.live import Completed, Established, LiveConfig, LiveSession
 from specmon.runways import RunwayDatabase
 from specmon.spec import load_spec

@@ -6,7 +6,7 @@ import math
 import pandas as pd
 
 from specmon import signals as S
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.live import Completed, Established, LiveConfig, LiveSession, Stale
 from specmon.runways import RunwayDatabase, destination
 from specmon.spec import load_spec

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-import specmon.check as check
+import specmon.checker as check
 from specmon.adapters import read_tracks
 from specmon.aircraft import profile
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.errors import InputError
 from specmon.monitor import evaluate
 from specmon.online import OnlineMonitor

@@ -15,7 +15,7 @@ import pytest
 
 from specmon.adapters import read_tracks
 from specmon.aircraft import profile
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.errors import InputError
 from specmon.spec import load_spec
 

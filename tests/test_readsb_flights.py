@@ -16,7 +16,7 @@ import pytest
 
 from specmon.adapters import read_tracks
 from specmon.aircraft import profile
-from specmon.check import CheckOptions, check_traces
+from specmon.checker import CheckOptions, check_traces
 from specmon.spec import load_spec
 
 from datapaths import OPENSKY

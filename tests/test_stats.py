@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 from specmon import api
-from specmon.stats import Stats, reason_class, wilson
+from specmon.fleet_stats import Stats, reason_class, wilson
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))

@@ -13,7 +13,7 @@ import pytest
 from specmon import signals as S
 from specmon.adapters import read_tracks
 from specmon.aircraft import profile
-from specmon.check import CheckOptions, check_trace
+from specmon.checker import CheckOptions, check_trace
 from specmon.spec import load_spec
 from specmon.trace import Datum
 from specmon.verdict import SATISFIED, UNKNOWN, VIOLATED

@@ -134,7 +134,7 @@ def _mapping(args):
 def judge_file(path: str, opts, fmt: str | None, mapping, sysid: int | None = None) -> list[FlightResult]:
     """All aircraft in one file; an InputError becomes a result row with its message."""
     from specmon.adapters import read_tracks
-    from ..check import check_traces
+    from ..checker import check_traces
 
     try:
         traces = read_tracks(path, format=fmt, mapping=mapping)
@@ -168,7 +168,7 @@ def judge_many(files, opts, fmt, mapping, sysid, jobs, progress) -> list[FlightR
 
 def lend_datums(results: list[FlightResult], files: list[str], opts, fmt, mapping, sysid) -> list[FlightResult]:
     """Re-judge flights whose datum could not be fixed, with their neighbours' datum."""
-    from ..check import check_trace
+    from ..checker import check_trace
     from ..fleet import datum_hint, needs_datum
     from specmon.adapters import read_tracks
 
@@ -287,7 +287,7 @@ def run_dataset(args, opts) -> int:
         from rich.console import Console
 
         from ..api import stats
-        from .stats import print_summary
+        from .fleet_stats import print_summary
 
         console = Console()
         for finding in res.findings:

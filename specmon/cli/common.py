@@ -9,7 +9,7 @@ import re
 from pathlib import Path
 
 from ..aircraft import profile
-from ..check import DEFAULT_GATE_M, CheckOptions
+from ..checker import DEFAULT_GATE_M, CheckOptions
 from ..errors import InputError
 from ..runways import RunwayDatabase, runway_from_file, runway_from_threshold
 from ..spec import load_spec

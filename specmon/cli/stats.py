@@ -64,7 +64,7 @@ def print_summary(st, console, by: str = "runway", limit: int = 25) -> None:
     """The overall rate and one dimension's rates, on the terminal."""
     from rich.table import Table
 
-    from ..stats import DIMENSIONS, METHOD
+    from ..fleet_stats import DIMENSIONS, METHOD
 
     o = st.overall()
     pct = lambda x: "—" if x != x else f"{100 * x:.1f} %"  # noqa: E731  (NaN is not equal to itself)
