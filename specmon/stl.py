@@ -9,6 +9,7 @@ a uniform grid at the median sampling period (time operators' bounds are then in
 from __future__ import annotations
 
 import contextlib
+import functools
 import logging
 import math
 import re
@@ -102,6 +103,24 @@ def _horizon_s(mon) -> float:
     return largest
 
 
+@functools.lru_cache(maxsize=64)
+def _parsed(spec_id: str, text: str, variables: tuple[str, ...]):
+    """rtamt's monitor of ``text`` over ``variables``, parsed once per process and reused for
+    every approach: parsing is antlr's and costs milliseconds, the evaluation of a short window
+    less. rtamt's offline monitor keeps no state between ``evaluate`` calls, and a new
+    ``set_sampling_period`` applies to the next one (tests/test_stl.py holds both); the
+    caller sets the period before each evaluation. Returns the monitor and its horizon (s)."""
+    import rtamt  # the reference engine; imported here so that plain checks start fast
+
+    mon = rtamt.StlDiscreteTimeOfflineSpecification()
+    mon.name = spec_id
+    for c in variables:
+        mon.declare_var(c, "float")
+    mon.spec = text
+    mon.parse()
+    return mon, _horizon_s(mon)
+
+
 def substitute(formula: str, values: dict[str, float], where: str) -> str:
     def repl(m):
         name = m.group(1)
@@ -122,8 +141,6 @@ def evaluate_stl(spec: StlSpec, trace: Trace, values: dict[str, float], where: s
     with h at both ends of the altitude datum's ± ``h_uncertainty``; it is decided only when
     the three evaluations agree (a sensitivity check, not a proof for formulas that are not
     monotone in h)."""
-    import rtamt  # the reference engine; imported here so that plain checks start fast
-
     unavailable = unavailable or {}
     needed_params = set(_PLACEHOLDER.findall(spec.formula))
     blockers = [unavailable[p] for p in sorted(needed_params) if p in unavailable]
@@ -146,18 +163,12 @@ def evaluate_stl(spec: StlSpec, trace: Trace, values: dict[str, float], where: s
     period = float(np.median(np.diff(t[good]))) if good.sum() > 1 else 1.0
     period = max(period, 1e-3)
     grid = t[good][0] + np.arange(int(math.floor((t[good][-1] - t[good][0]) / period)) + 1) * period
-    mon = rtamt.StlDiscreteTimeOfflineSpecification()
-    mon.name = spec.id
-    for c in used:
-        mon.declare_var(c, "float")
-    mon.spec = text
     shifts = [0.0]
     if S.H in used and h_uncertainty > 0:
         shifts += [-h_uncertainty, h_uncertainty]  # the datum's two extremes
     try:
         with _rtamt_quiet():
-            mon.parse()
-            horizon = _horizon_s(mon)
+            mon, horizon = _parsed(spec.id, text, tuple(used))
             if horizon / period > MAX_HORIZON_SAMPLES:
                 raise InputError(f"STL specification {spec.id}: a time bound of {horizon:g} s is "
                                  f"{horizon / period:.0f} samples at the data's {period:g}-s period; at most "

@@ -59,3 +59,32 @@ def test_bad_formula_and_missing_parameter_are_one_line_errors():
         evaluate_stl(StlSpec("bad", "bad", "always(h >= )"), _trace([1.0, 2.0]), {}, "my.toml")
     v = evaluate_stl(SPEC, _trace([1.0, 2.0]), {}, "my.toml")
     assert v.status == "unknown" and "lim" in v.reason
+
+
+def test_each_formula_is_parsed_once_and_the_reused_monitor_equals_a_fresh_one():
+    """rtamt parses a formula once per process; the monitor reused on approaches at other
+    sampling periods gives what a freshly parsed one gives (the reuse is only safe if so)."""
+    from specmon import stl
+
+    spec = load_spec("fsf")
+    opts = CheckOptions(spec=spec, aircraft=profile("A320"))
+    traces = [read_tracks(OPENSKY / name)[0] for name in ("VLG8018_20211007.csv", "EJU186H_20211007.csv")]
+    approaches = [check_trace(tr, opts).approaches[-1] for tr in traces]
+    # one of them resampled at another period, so that the shared monitor sees two periods
+    slow = approaches[0].approach_trace
+    slow = slow.with_(data=slow.data.iloc[::2].reset_index(drop=True))
+    windows = [a.approach_trace for a in approaches] + [slow]
+    values = approaches[0].parameters
+    stl._parsed.cache_clear()
+    reused = [[evaluate_stl(s, w, values, "fsf") for s in spec.stl] for w in windows]
+    assert stl._parsed.cache_info().misses == len(spec.stl)  # each formula parsed once for all windows
+    fresh = []
+    for w in windows:
+        row = []
+        for s in spec.stl:
+            stl._parsed.cache_clear()
+            row.append(evaluate_stl(s, w, values, "fsf"))
+        fresh.append(row)
+    assert [[(v.status, v.robustness, v.lower, v.upper) for v in row] for row in reused] == \
+        [[(v.status, v.robustness, v.lower, v.upper) for v in row] for row in fresh]
+    assert {v.status for row in reused for v in row} >= {"satisfied"}
