@@ -155,6 +155,53 @@ def judge_prepared(prepared: Prepared, opts: CheckOptions) -> FlightResult:
     return result
 
 
+@dataclass(frozen=True)
+class Unresolved:
+    """An approach whose track does not fix its datum, as a neighbour lending it one sees it
+    before it is judged: its datum and the start of its window (heights unknown)."""
+
+    runway: Runway
+    datum: Datum
+    t_start: float
+
+
+def unresolved_approaches(prepared: Prepared, opts: CheckOptions) -> list[Unresolved] | None:
+    """When no approach of a prepared track fixes its datum (and none is lent): the approaches
+    :func:`judge_prepared` would judge, each with its datum and its window's start, found
+    without judging them; else None (nor when none would be judged).
+
+    A fleet run lends such a flight a datum from its neighbours and then judges it once; the
+    window's start is what the lending looks at.  With heights unknown the window lies where
+    the distance alone puts it (:func:`_locate_window`), so these starts are those of the
+    approaches judged (a test holds them equal)."""
+    cleaned, arrays = prepared.cleaned, prepared.arrays
+    if arrays is None or opts.datum_hint is not None or cleaned.in_runway_frame:
+        return None
+    values = opts.spec.values(opts.overrides)
+    gate = WindowGate.of(values, opts.gate_height_m, opts.from_x, "--from-x", heights_known=False)
+    segments, t = prepared.segments, cleaned.t
+    found = []
+    for k, seg in enumerate(segments):
+        if seg.profile is not None and seg.profile.kind == PROFILE_UNKNOWN:
+            continue  # not judged (see _judge_approach)
+        try:
+            datum = estimate_datum(cleaned, seg, opts.qnh_hpa, arrays)
+        except InputError:
+            return None  # judged as it is, that approach's problem said there
+        if datum.resolved:
+            return None
+        last = segments[k + 1].start - 1 if k + 1 < len(segments) else len(cleaned) - 1
+        stop = min(last, seg.stop + 60)
+        x, _ = arrays.positions.rows(seg.start, stop + 1).xy(seg.runway)
+        try:
+            g = _locate_window(x, np.zeros(len(x)), min(seg.stop - seg.start + 1, len(x)), gate, seg,
+                               cleaned.source)[0]
+        except InputError:
+            continue  # not judged
+        found.append(Unresolved(seg.runway, datum, float(t[seg.start + g])))
+    return found or None
+
+
 def _vso(trace: Trace, opts: CheckOptions) -> tuple[float | None, str]:
     if opts.vso_mps is not None:
         return opts.vso_mps, "V_so from --vso"
@@ -336,6 +383,50 @@ def _last_observed_before(trace: Trace, row: int, arrays: TrackArrays | None = N
     return float(trace.t[seen[-1]]) if len(seen) else None
 
 
+def _locate_window(x: np.ndarray, h: np.ndarray, n_seg: int, gate: WindowGate, seg: Segment,
+                   source) -> tuple[int, int, str, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """Where the window lies on an approach's samples (x, h in the runway frame; its first
+    ``n_seg`` rows the approach, the rest its aftermath): (first row, last row, the end's text,
+    the rows past the first where the end is reached, h as the window reads it, which samples
+    are observed, ψ over the window when heights are unknown, else None).  With heights unknown
+    only x decides it (the gate and the end are distances).  Raises InputError when the track
+    never passes the gate or the window is too short."""
+    inside = gate.inside(x, h)
+    psi_all = None
+    if not gate.heights_known:
+        # heights unknown: the window ends by distance (ψ from the gate), and h is not looked at
+        psi_all = gate.psi(x)
+        h = np.where(gate.at_end(x, h), -np.inf, np.inf)
+    # a sample without a position or a height is no sample: it neither enters nor leaves the
+    # gate, it is a gap (below); only observed samples move the window's start
+    known = np.isfinite(x) & ~np.isnan(h)
+    outside = known & ~inside
+    gate_rows = np.flatnonzero(inside[:n_seg])
+    if not len(gate_rows):
+        raise InputError(f"approach to {seg.runway.name}: the track never passes the gate ({gate.text}); "
+                         f"{_short_of_the_gate(x[:n_seg], h[:n_seg], gate.heights_known)}", source)
+    g = int(gate_rows[0])
+    reached = np.flatnonzero(gate.at_end(x[g:], h[g:]))
+    if len(reached):
+        end = g + int(reached[0])
+        end_text = gate.end_text
+    elif seg.outcome == "go-around":
+        end = g + int(np.nanargmin(h[g:n_seg]))
+        end_text = GO_AROUND_END
+    else:
+        end = n_seg - 1
+        end_text = OPEN_END
+    # the window starts where the aircraft last entered the gate before the end: an aircraft
+    # that climbs back out (a model's aerobatics, a circuit) restarts its final approach
+    if g < end and outside[g:end].any():
+        g += int(np.flatnonzero(outside[g:end])[-1]) + 1
+        g += int(np.argmax(known[g:end + 1]))  # the first observed sample after it
+    too_short = window_too_short(gate.text, end_text, max(end + 1 - g, 0))
+    if too_short:
+        raise InputError(too_short, source)
+    return g, end, end_text, reached, h, known, psi_all[g:end + 1] if psi_all is not None else None
+
+
 def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
             heights_known: bool = True, last_of_track: bool = False,
             t_before: float | None = None, signals: tuple | None = None) -> tuple[Window, WindowInfo, Trace]:
@@ -347,44 +438,9 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
     x_all, h_all = x, h
     n_seg = min(seg.stop - seg.start + 1, len(d))  # rows of the approach; the rest is its aftermath
     gate = window_gate(framed, values, opts, heights_known)
-    inside = gate.inside(x, h)
     gate_text = gate.text
-    psi = None
-    if not heights_known:
-        # heights unknown: the window ends by distance (ψ from the gate), and h is not looked at
-        psi_all = gate.psi(x)
-        h = np.where(gate.at_end(x, h), -np.inf, np.inf)
-    # a sample without a position or a height is no sample: it neither enters nor leaves the
-    # gate, it is a gap (below); only observed samples move the window's start
-    known = np.isfinite(x) & ~np.isnan(h)
-    outside = known & ~inside
-    gate_rows = np.flatnonzero(inside[:n_seg])
-    if not len(gate_rows):
-        raise InputError(f"approach to {seg.runway.name}: the track never passes the gate ({gate_text}); "
-                         f"{_short_of_the_gate(x[:n_seg], h[:n_seg], heights_known)}", framed.source)
-    g = int(gate_rows[0])
-    reached = np.flatnonzero(gate.at_end(x[g:], h[g:]))
-    open_end = False
-    if len(reached):
-        end = g + int(reached[0])
-        end_text = gate.end_text
-    elif seg.outcome == "go-around":
-        end = g + int(np.nanargmin(h[g:n_seg]))
-        end_text = GO_AROUND_END
-    else:
-        end = n_seg - 1
-        end_text = OPEN_END
-        open_end = True
-    # the window starts where the aircraft last entered the gate before the end: an aircraft
-    # that climbs back out (a model's aerobatics, a circuit) restarts its final approach
-    if g < end and outside[g:end].any():
-        g += int(np.flatnonzero(outside[g:end])[-1]) + 1
-        g += int(np.argmax(known[g:end + 1]))  # the first observed sample after it
-    if not heights_known:
-        psi = psi_all[g:end + 1]
-    too_short = window_too_short(gate_text, end_text, max(end + 1 - g, 0))
-    if too_short:
-        raise InputError(too_short, framed.source)
+    g, end, end_text, reached, h, known, psi = _locate_window(x, h, n_seg, gate, seg, framed.source)
+    open_end = end_text == OPEN_END
     win = framed.rows(g, end + 1)
     wt = t_all[g:end + 1]
     max_gap = opts.max_gap_s or default_max_gap(t_all)

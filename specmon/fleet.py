@@ -70,15 +70,19 @@ def needs_datum(result: FlightResult) -> bool:
 def lend_datum(wanting: DatumSample, neighbours: Iterable[DatumSample]) -> Datum | None:
     """The median offset of the approaches near ``wanting`` in space and time that fix their own
     datum (at least two, of other flights), or None."""
-    offsets, uncs, names = [], [], []
-    for b in neighbours:
-        if b.label == wanting.label or not b.lends:
-            continue
-        near = haversine_m(wanting.lat, wanting.lon, b.lat, b.lon) <= NEIGHBOUR_RADIUS_M
-        if near and abs(b.t_start - wanting.t_start) <= NEIGHBOUR_WINDOW_S:
-            offsets.append(b.offset_m)
-            uncs.append(b.uncertainty_m)
-            names.append(b.label)
+    # the cheap tests first, the distance then for those left, in one call (a fleet's store
+    # holds every datum of the last hours: hundreds per flight that wants one)
+    t0 = wanting.t_start
+    close = [b for b in neighbours
+             if abs(b.t_start - t0) <= NEIGHBOUR_WINDOW_S and b.label != wanting.label and b.lends]
+    if len(close) < 2:
+        return None
+    near = haversine_m(wanting.lat, wanting.lon, np.array([b.lat for b in close]),
+                       np.array([b.lon for b in close])) <= NEIGHBOUR_RADIUS_M
+    chosen = [b for b, n in zip(close, near.tolist()) if n]
+    offsets = [b.offset_m for b in chosen]
+    uncs = [b.uncertainty_m for b in chosen]
+    names = [b.label for b in chosen]
     if len(offsets) < 2:
         return None
     off = float(np.median(offsets))
@@ -316,13 +320,18 @@ class Judged:
     needs_datum: bool
     seconds: dict[str, float] = field(default_factory=dict)
     prepared: object | None = None  # specmon.check.Prepared, only when needs_datum
+    deferred: bool = False  # not judged yet: no approach fixes its datum (judged once one is lent, or not)
 
 
 def judge_flights(items: list, opts, hints: dict[str, Datum] | None = None) -> list[Judged]:
-    """Judge a batch of flights (a worker's task: local process or Dask): traces, or (with
-    ``hints``, the datum lent to a flight by flight id) the prepared tracks of flights judged
-    before."""
-    from .check import Prepared, judge_prepared, prepare
+    """Judge a batch of flights (a worker's task: local process or Dask): traces, or the
+    prepared tracks of flights that wait for a datum (``hints``: the datum lent to each, by
+    flight id, where one was).
+
+    A flight none of whose approaches fixes its datum is not judged the first time: it comes
+    back deferred, with its approaches' window starts (what lending looks at), and is judged
+    once, with the datum its neighbours lend or without one."""
+    from .check import Prepared, judge_prepared, prepare, unresolved_approaches
     from .results_table import approach_rows, flight_row
 
     out = []
@@ -340,9 +349,17 @@ def judge_flights(items: list, opts, hints: dict[str, Datum] | None = None) -> l
         no_approach = False
         hint = (hints or {}).get(flight_id)
         judging = replace(opts, datum_hint=hint) if hint is not None else opts
+        first = prepared is None
         try:
-            if prepared is None:
+            if first:
                 prepared = prepare(trace, judging, stages=stages)
+                waiting = unresolved_approaches(prepared, judging)
+                if waiting:
+                    stages["monitoring"] = time.perf_counter() - t0 - stages.get("segmentation", 0.0)
+                    samples = [DatumSample(trace.label, a.t_start, a.runway.lat, a.runway.lon, a.datum.method,
+                                           a.datum.offset_m, a.datum.uncertainty_m) for a in waiting]
+                    out.append(Judged(flight_id, {}, [], samples, True, stages, prepared, deferred=True))
+                    continue
             result = judge_prepared(prepared, judging)
         except InputError as exc:
             no_approach = isinstance(exc, NoApproachError)
@@ -352,7 +369,7 @@ def judge_flights(items: list, opts, hints: dict[str, Datum] | None = None) -> l
         wants = result.judged and needs_datum(result)
         out.append(Judged(flight_id, flight_row(flight_id, trace, result, no_approach),
                           approach_rows(result, flight_id, trace), datum_samples(result), wants, stages,
-                          prepared if wants and hint is None else None))
+                          prepared if wants and first else None))
     return out
 
 
@@ -390,8 +407,8 @@ def run_fleet(batches: Iterator[Batch], cutter: FlightCutter, opts, submit: Call
     progress = FleetProgress()
     store: deque[DatumSample] = deque(s for s in lenders if s.lends)
     pending: list[Judged] = []  # waiting for their neighbours' datum (each holds its prepared track)
-    lending: list[tuple[Judged, Datum]] = []  # their datum found: to be judged again
-    queue: deque = deque()  # (future, [(trace, first time)])
+    lending: list[tuple[Judged, Datum | None]] = []  # their datum found (or a deferred one's not): to be judged
+    queue: deque = deque()  # (future, first times, None or the first pass's seconds per flight, flights lent a datum)
     batch: list = []
 
     def emit(j: Judged) -> None:
@@ -417,7 +434,7 @@ def run_fleet(batches: Iterator[Batch], cutter: FlightCutter, opts, submit: Call
 
     def horizon() -> float:
         """Every flight starting before this has been judged."""
-        waiting = (t for _, items, _ in queue for t in items)
+        waiting = (t for _, items, _, _ in queue for t in items)
         return min(cutter.open_since, min(waiting, default=math.inf), min((t for _, t in batch), default=math.inf))
 
     def settle(final: bool = False) -> None:
@@ -431,10 +448,10 @@ def run_fleet(batches: Iterator[Batch], cutter: FlightCutter, opts, submit: Call
                 keep.append(j)
                 continue
             hint = lend_datum(mine[0], store) if mine else None
-            if hint is None:
+            if hint is None and not j.deferred:
                 j.prepared = None  # final as it is: its prepared track is not needed again
                 emit(j)
-            else:  # judged again with the neighbours' datum, on the workers like the first time
+            else:  # judged (again) with the neighbours' datum or, deferred, without; on the workers
                 lending.append((j, hint))
         pending[:] = keep
         while lending:
@@ -442,9 +459,9 @@ def run_fleet(batches: Iterator[Batch], cutter: FlightCutter, opts, submit: Call
             while len(queue) >= in_flight:
                 collect(block=True)
             items = [math.inf] * len(chunk)  # lend to nobody: no wait for them
-            hints = {j.flight_id: hint for j, hint in chunk}
+            hints = {j.flight_id: hint for j, hint in chunk if hint is not None}
             queue.append((submit(judge_flights, [j.prepared for j, _ in chunk], hints), items,
-                          {j.flight_id: j.seconds for j, _ in chunk}))
+                          {j.flight_id: j.seconds for j, _ in chunk}, set(hints)))
         # datums older than any flight that may still borrow one are not needed again
         oldest = min([h, *(s.t_start for j in pending for s in j.datum)])
         while store and store[0].t_start < oldest - 2 * NEIGHBOUR_WINDOW_S:
@@ -452,10 +469,10 @@ def run_fleet(batches: Iterator[Batch], cutter: FlightCutter, opts, submit: Call
 
     def collect(block: bool) -> None:
         while queue and (block or queue[0][0].done()):
-            future, items, first = queue.popleft()
+            future, items, first, lent = queue.popleft()
             for j in future.result():
-                if first is not None:  # judged again with a lent datum: final
-                    progress.lent += 1
+                if first is not None:  # judged again with a lent datum (or a deferred flight judged): final
+                    progress.lent += j.flight_id in lent
                     before = first.get(j.flight_id, {})
                     j.seconds = {k: j.seconds.get(k, 0.0) + before.get(k, 0.0) for k in set(j.seconds) | set(before)}
                     emit(j)
@@ -475,7 +492,7 @@ def run_fleet(batches: Iterator[Batch], cutter: FlightCutter, opts, submit: Call
         while len(queue) >= in_flight:
             collect(block=True)
         items, batch = batch, []
-        queue.append((submit(judge_flights, [tr for tr, _ in items], None), [t for _, t in items], None))
+        queue.append((submit(judge_flights, [tr for tr, _ in items], None), [t for _, t in items], None, set()))
 
     def cut() -> Iterator[list]:
         """The cutter's flights per batch; the time spent reading and cutting, each counted."""

@@ -252,3 +252,37 @@ def test_a_csv_followed_by_nul_bytes_is_read_as_far_as_it_is_text(flights, opts,
     res = api.check_dataset([str(path)], opts, jobs=1)
     assert len(res.flights_table) == 3
     assert any("(NUL bytes) from byte 1" in f and "not read" in f for f in res.findings)
+
+
+def test_a_flight_without_its_own_datum_is_judged_once_at_the_windows_it_reports(opts):
+    """A fleet flight none of whose approaches fixes its datum waits for its neighbours before
+    it is judged (once); what the lending looks at, its approaches' window starts and datums,
+    is found without judging them and equals what judging them gives, for every real OpenSky
+    landing and for the same tracks given a runway, an aircraft or a QNH."""
+    from dataclasses import replace
+
+    from specmon.adapters import read_tracks
+    from specmon.check import judge_prepared, prepare, unresolved_approaches
+
+    waiting = 0
+    for path in sorted((ROOT.parent / "shared" / "flights" / "opensky").glob("*.csv")):
+        for trace in read_tracks(path):
+            trace = trace.with_(meta=dict(trace.meta, adsb=True))
+            for o in (opts, replace(opts, qnh_hpa=1013.25), replace(opts, from_x=2000.0)):
+                try:
+                    prepared = prepare(trace, o)
+                except InputError:
+                    continue
+                found = unresolved_approaches(prepared, o)
+                try:
+                    judged = judge_prepared(prepared, o).approaches
+                except InputError:
+                    assert found is None, path.name
+                    continue
+                if found is None:  # some approach fixes its datum (or none is judged): judged at once
+                    assert any(a.datum.resolved for a in judged), path.name
+                    continue
+                waiting += 1
+                assert [(a.runway.name, a.datum, a.t_start) for a in found] == \
+                    [(a.runway.name, a.datum, a.window.t_start) for a in judged], path.name
+    assert waiting >= 10  # most real tracks end before touchdown: their datum is lent
