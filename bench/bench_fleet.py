@@ -27,12 +27,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
 import tempfile
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -40,13 +42,31 @@ sys.path.insert(0, str(ROOT / "bench"))
 from fleet_data import real_flights, synthetic_day, write_csv, write_parquet_dataset  # noqa: E402
 
 PY = sys.executable
+TARGET_APPROACHES = 100_000
 JUDGED_SHARE = 19 / 20  # of the 20 real landings one (WZZ1305) ends 4.5 km out: no window to judge
 
 
-def run_measured(cmd: list[str], cwd=None) -> tuple[float, float, subprocess.CompletedProcess]:
-    """(wall seconds, peak MB of the process tree, the completed process)."""
+@dataclass
+class Measured:
+    wall: float  # s
+    peak: float  # MB, the process tree's resident memory summed, sampled every 0.2 s
+    cpu: float  # s, user + system of the process tree (every process waited for)
+    load: tuple[float, float]  # the 1-min load average at the start and the end
+    cp: subprocess.CompletedProcess
+
+    @property
+    def loads(self) -> str:
+        return f"load {self.load[0]:.1f} → {self.load[1]:.1f}"
+
+
+def run_measured(cmd: list[str], cwd=None) -> Measured:
+    """Wall and CPU seconds, peak memory of the process tree, and the load around it: the
+    machine is shared, so that the CPU time (which the load barely changes) is the figure to
+    extrapolate from, the wall time the one seen at that load."""
     import psutil
 
+    load0 = os.getloadavg()[0]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd)
     peak = [0.0]
@@ -65,7 +85,11 @@ def run_measured(cmd: list[str], cwd=None) -> tuple[float, float, subprocess.Com
     th.start()
     out, err = proc.communicate()
     th.join()
-    return time.perf_counter() - t0, peak[0], subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return Measured(wall, peak[0], cpu, (load0, os.getloadavg()[0]),
+                    subprocess.CompletedProcess(cmd, proc.returncode, out, err))
 
 
 FLEET_JOB = """
@@ -95,21 +119,26 @@ def part1(n_approaches: int, baseline: int, dask: bool, tmp: Path) -> None:
     size = sum(f.stat().st_size for f in (tmp / "ds").rglob("*.parquet")) / 1e6
     print(f"Part 1: {flights} flights synthesised ({rows:,} state vectors, {files} Parquet files, {size:.0f} MB) "
           f"in {time.perf_counter() - t0:.0f} s")
-    wall, peak, cp = run_measured([PY, "-c", FLEET_JOB, str(tmp / "ds"), str(tmp / "res"), "local"])
-    if cp.returncode:
-        print(cp.stderr[-3000:])
+    m = run_measured([PY, "-c", FLEET_JOB, str(tmp / "ds"), str(tmp / "res"), "local"])
+    if m.cp.returncode:
+        print(m.cp.stderr[-3000:])
         raise SystemExit("the dataset run failed")
-    job = json.loads(cp.stdout.strip().splitlines()[-1])
+    job = json.loads(m.cp.stdout.strip().splitlines()[-1])
+    n = job["approaches"]
     stages = job["stages"]
     total = sum(stages.values())
-    print(f"  specmon check DATASET --results --jobs 2: {job['approaches']} approaches from {job['flights']} flights "
-          f"in {wall:.0f} s wall ({job['seconds']:.0f} s in the job); {job['approaches'] / wall:.1f} approaches/s, "
-          f"{job['approaches'] / wall / 2:.1f} per core; peak memory {peak:.0f} MB (all processes); "
-          f"datum lent to {job['lent']}")
-    print("  time (CPU, reader and workers): " + ", ".join(f"{k} {v:.0f} s ({100 * v / total:.0f} %)"
-                                                         for k, v in stages.items()))
-    print(f"  targets: under 10 min {'met' if wall < 600 else 'NOT met'}; peak under 1 GB "
-          f"{'met' if peak < 1024 else 'NOT met'}")
+    per_approach = m.cpu / n
+    print(f"  specmon check DATASET --results --jobs 2: {n} approaches from {job['flights']} flights "
+          f"in {m.wall:.0f} s wall ({job['seconds']:.0f} s in the job; {m.loads}); {n / m.wall:.1f} approaches/s, "
+          f"{n / m.wall / 2:.1f} per core; CPU {m.cpu:.0f} s, {1000 * per_approach:.1f} ms per approach "
+          f"({1 / per_approach:.0f} approaches per CPU-second); peak memory {m.peak:.0f} MB (all processes); "
+          f"judged once after a neighbour lent the datum: {job['lent']}")
+    print("  time (reader and workers, wall inside each): " + ", ".join(f"{k} {v:.0f} s ({100 * v / total:.0f} %)"
+                                                                     for k, v in stages.items()))
+    projected = per_approach * TARGET_APPROACHES / 2
+    print(f"  100,000 approaches at this CPU time per approach on two idle cores: {projected / 60:.1f} min "
+          f"(target 10 min: {'met' if projected < 600 else 'NOT met'}); at this run's wall rate: "
+          f"{TARGET_APPROACHES / (n / m.wall) / 60:.1f} min; peak under 1 GB {'met' if m.peak < 1024 else 'NOT met'}")
     if baseline:
         folder = tmp / "files"
         folder.mkdir()
@@ -120,26 +149,27 @@ def part1(n_approaches: int, baseline: int, dask: bool, tmp: Path) -> None:
         df["timestamp"] = df["timestamp"].dt.strftime("%Y-%m-%dT%H:%M:%SZ")
         for icao, f in df.groupby("icao24"):
             f.to_csv(folder / f"{icao}.csv", index=False)
-        wall_b, peak_b, cp_b = run_measured([PY, "-m", "specmon", "check", str(folder), "--aircraft", "A320",
-                                             "--quiet", "--jobs", "2"])
-        per_core = baseline * JUDGED_SHARE * 1.05 / wall_b / 2
-        print(f"  baseline, specmon check DIR (one CSV per flight, {baseline} flights, --jobs 2): {wall_b:.0f} s, "
-              f"about {per_core:.1f} approaches/s per core; peak {peak_b:.0f} MB; the dataset path: "
-              f"{job['approaches'] / wall / 2 / per_core:.2f}x its throughput per core")
+        b = run_measured([PY, "-m", "specmon", "check", str(folder), "--aircraft", "A320", "--quiet", "--jobs", "2"])
+        n_b = baseline * JUDGED_SHARE * 1.05
+        print(f"  baseline, specmon check DIR (one CSV per flight, {baseline} flights, --jobs 2): {b.wall:.0f} s "
+              f"({b.loads}), about {n_b / b.wall / 2:.1f} approaches/s per core, CPU {1000 * b.cpu / n_b:.1f} ms per "
+              f"approach; peak {b.peak:.0f} MB; the dataset path: {(b.cpu / n_b) / per_approach:.2f}x its "
+              f"approaches per CPU-second")
     if dask:
-        wall_d, peak_d, cp_d = run_measured([PY, "-c", FLEET_JOB, str(tmp / "ds"), str(tmp / "res-dask"), "dask"])
-        if cp_d.returncode:
-            print(cp_d.stderr[-3000:])
+        d = run_measured([PY, "-c", FLEET_JOB, str(tmp / "ds"), str(tmp / "res-dask"), "dask"])
+        if d.cp.returncode:
+            print(d.cp.stderr[-3000:])
             raise SystemExit("the Dask run failed")
-        job_d = json.loads(cp_d.stdout.strip().splitlines()[-1])
+        job_d = json.loads(d.cp.stdout.strip().splitlines()[-1])
         from specmon.results_table import read_results
 
         a = read_results(tmp / "res").drop(columns=["file"])
         b = read_results(tmp / "res-dask").drop(columns=["file"])
         same = a.equals(b)
-        print(f"  Dask LocalCluster, 2 workers: {job_d['approaches']} approaches in {wall_d:.0f} s wall "
-              f"({job_d['seconds']:.0f} s after the cluster started), peak {peak_d:.0f} MB (client and workers); "
-              f"results table {'identical to' if same else 'DIFFERENT from'} the local run ({len(a)} rows)")
+        print(f"  Dask LocalCluster, 2 workers: {job_d['approaches']} approaches in {d.wall:.0f} s wall "
+              f"({job_d['seconds']:.0f} s after the cluster started; {d.loads}), CPU {d.cpu:.0f} s, peak "
+              f"{d.peak:.0f} MB (client and workers); results table "
+              f"{'identical to' if same else 'DIFFERENT from'} the local run ({len(a)} rows)")
     del pd
 
 
@@ -155,22 +185,22 @@ def part2(lines: int, nul_gb: float, tmp: Path, judge: bool = True) -> None:
           f"{time.perf_counter() - t0:.0f} s")
     read_only = ("import sys, resource; from specmon.adapters import read_tracks; t = read_tracks(sys.argv[1]); "
                  "print(len(t))")
-    wall_b, peak_b, cp_b = run_measured([PY, "-c", read_only, str(path)])
-    print(f"  baseline, the per-file reader (read_tracks, reading only): {wall_b:.0f} s, peak {peak_b:.0f} MB"
-          + ("" if cp_b.returncode == 0 else f" (failed: {cp_b.stderr.strip().splitlines()[-1][:200]})"))
+    m = run_measured([PY, "-c", read_only, str(path)])
+    print(f"  baseline, the per-file reader (read_tracks, reading only): {m.wall:.0f} s ({m.loads}), CPU "
+          f"{m.cpu:.0f} s, peak {m.peak:.0f} MB"
+          + ("" if m.cp.returncode == 0 else f" (failed: {m.cp.stderr.strip().splitlines()[-1][:200]})"))
     stream = ("import sys; from specmon.adapters.dataset import Dataset; from specmon.fleet import FlightCutter\n"
               "ds = Dataset.open([sys.argv[1]]); cut = FlightCutter(ds.files); n = 0\n"
               "for b in ds.batches(): n += len(cut.feed(b))\n"
               "print(n + len(cut.finish()))")
-    wall_s, peak_s, cp_s = run_measured([PY, "-c", stream, str(path)])
-    print(f"  streamed (dataset reader and flight cutter, reading only): {wall_s:.0f} s, peak {peak_s:.0f} MB, "
-          f"{cp_s.stdout.strip()} flights")
+    m = run_measured([PY, "-c", stream, str(path)])
+    print(f"  streamed (dataset reader and flight cutter, reading only): {m.wall:.0f} s ({m.loads}), CPU "
+          f"{m.cpu:.0f} s, peak {m.peak:.0f} MB, {m.cp.stdout.strip()} flights")
     if judge:
-        wall_c, peak_c, cp_c = run_measured([PY, "-m", "specmon", "check", str(path), "--aircraft", "A320",
-                                             "--quiet", "--jobs", "2"])
-        print(f"  specmon check FILE --quiet (streamed, every flight judged, 2 processes): {wall_c:.0f} s, peak "
-          f"{peak_c:.0f} MB (all processes), exit {cp_c.returncode}; target under 500 MB: "
-              f"{'met' if peak_c < 500 else 'NOT met'}")
+        m = run_measured([PY, "-m", "specmon", "check", str(path), "--aircraft", "A320", "--quiet", "--jobs", "2"])
+        print(f"  specmon check FILE --quiet (streamed, every flight judged, 2 processes): {m.wall:.0f} s "
+              f"({m.loads}), CPU {m.cpu:.0f} s, peak {m.peak:.0f} MB (all processes), exit {m.cp.returncode}; "
+              f"target under 500 MB: {'met' if m.peak < 500 else 'NOT met'}")
     if nul_gb > 0:
         small = tmp / "small.csv"
         write_csv(small, 20)
@@ -178,11 +208,10 @@ def part2(lines: int, nul_gb: float, tmp: Path, judge: bool = True) -> None:
             zeros = b"\x00" * (64 << 20)
             for _ in range(int(nul_gb * 16)):
                 fh.write(zeros)
-        wall_n, peak_n, cp_n = run_measured([PY, "-m", "specmon", "check", str(small), "--aircraft", "A320",
-                                             "--jobs", "1"])
-        warn = [l for l in cp_n.stdout.splitlines() if "NUL" in l]
-        print(f"  a valid CSV (20 flights) followed by {nul_gb:g} GB of NUL bytes: {wall_n:.1f} s, peak {peak_n:.0f} MB,"
-              f" exit {cp_n.returncode}; {warn[0].strip() if warn else 'no warning printed'}")
+        m = run_measured([PY, "-m", "specmon", "check", str(small), "--aircraft", "A320", "--jobs", "1"])
+        warn = [line for line in m.cp.stdout.splitlines() if "NUL" in line]
+        print(f"  a valid CSV (20 flights) followed by {nul_gb:g} GB of NUL bytes: {m.wall:.1f} s ({m.loads}), "
+              f"peak {m.peak:.0f} MB, exit {m.cp.returncode}; {warn[0].strip() if warn else 'no warning printed'}")
 
 
 def main(argv=None) -> int:

@@ -277,8 +277,7 @@ def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runw
         raise NoApproachError("no runway within 30 km of the track's lowest points: the track approaches "
                               "no known runway (give --runway or --runway-threshold)", trace.source)
     t = tr.t
-    segments: list[Segment] = []
-    not_approaches: list[tuple[float, Runway, Profile]] = []
+    candidates: list[Segment] = []  # aligned runs near a threshold, their profiles not yet told
     for rw, mask, x, y, h in aligned_masks(tr, runways if runway is not None else _could_align(tr, runways)):
         for a, b in _runs(mask, t, MERGE_GAP_S, x):
             near = (x[a:b + 1] < 8000) & (x[a:b + 1] > -500)
@@ -288,27 +287,33 @@ def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runw
                 continue  # taxiing or ground handling along the runway, not an approach
             if np.nanmin(x[a:b + 1]) > 8000:  # still far out where the track ends: not yet on final
                 continue
-            profile = run_profile(t, x, tr.alt, tr.onground, a, b)
             score = int(((x[a:b + 1] > 0) & (x[a:b + 1] < 10_000)).sum())
             med_y = float(np.median(np.abs(y[a:b + 1][near])))
-            if not (profile.is_approach or profile.kind == PROFILE_UNKNOWN):
-                not_approaches.append((med_y, rw, profile))  # level along the axis, or climbing: no approach
-                continue
-            segments.append(Segment(rw, int(a), int(b), "", med_y, score, profile))
-    if not segments:
-        if not_approaches:  # said of the runway it flew closest to
-            _, rw, profile = min(not_approaches, key=lambda n: n[0])
+            candidates.append(Segment(rw, int(a), int(b), "", med_y, score))
+    # overlapping runs (parallel runways, or a runway and its neighbour) keep the closest fit
+    # among those that are approaches; a run's vertical profile (the costly part) is told only
+    # for a run no closer approach has taken: the same choice as telling every run's first
+    not_approaches: list[tuple[float, int, Runway, Profile]] = []
+    chosen: list[Segment] = []
+    order = sorted(range(len(candidates)), key=lambda k: (candidates[k].median_abs_y, -candidates[k].score))
+    for k in order:
+        s = candidates[k]
+        if not all(s.stop < c.start or s.start > c.stop for c in chosen):
+            continue
+        x = tr.xy(s.runway)[0]
+        s.profile = run_profile(t, x, tr.alt, tr.onground, s.start, s.stop)
+        if not (s.profile.is_approach or s.profile.kind == PROFILE_UNKNOWN):
+            not_approaches.append((s.median_abs_y, k, s.runway, s.profile))  # level, or climbing: no approach
+            continue
+        chosen.append(s)
+    if not chosen:
+        if not_approaches:  # said of the runway it flew closest to (the first found of equals)
+            _, _, rw, profile = min(not_approaches, key=lambda n: n[:2])
             raise NoApproachError(f"the track approaches no runway: along {rw.name} it is in "
                                   f"{profile.describe()}", trace.source)
         where = f" near {', '.join(sorted({r.airport for r in runways}))}" if runways else ""
         raise NoApproachError(f"the track approaches no runway{where}: never aligned with an extended centreline "
                               "while descending towards the threshold", trace.source)
-    # overlapping segments (parallel runways, or a runway and its neighbour) keep the closest fit
-    segments.sort(key=lambda s: (s.median_abs_y, -s.score))
-    chosen: list[Segment] = []
-    for s in segments:
-        if all(s.stop < c.start or s.start > c.stop for c in chosen):
-            chosen.append(s)
     chosen.sort(key=lambda s: s.start)
     for s in chosen:
         s.outcome = _outcome(trace, s, tr)

@@ -29,7 +29,7 @@ from .approach import usable
 from .errors import InputError, NoApproachError
 from .result import FlightResult
 from .runways import haversine_m
-from .trace import Datum, Trace
+from .trace import Datum, Trace, signal_table
 
 NEIGHBOUR_RADIUS_M = 50_000.0
 NEIGHBOUR_WINDOW_S = 3 * 3600.0
@@ -243,7 +243,7 @@ class FlightCutter:
         t0 = float(cols[S.TIME][a])
         flight_id = f"{o.key or 'unknown'}-{int(math.floor(t0))}"
         files = [self.files[i] for i in o.files]
-        trace = Trace(pd.DataFrame(data), source=files[0], format=self.fmt, aircraft=aircraft,
+        trace = Trace(signal_table(data), source=files[0], format=self.fmt, aircraft=aircraft,
                       alt_datum=self.alt_datum, meta=dict(self.meta, flight_id=flight_id, files=files))
         if self.check is not None:
             try:
