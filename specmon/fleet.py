@@ -20,6 +20,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -52,8 +53,8 @@ class DatumSample:
     offset_m: float
     uncertainty_m: float
 
-    @property
-    def lends(self) -> bool:
+    @cached_property
+    def lends(self) -> bool:  # asked of every datum in the store for each flight that wants one
         return self.method == "touchdown" and math.isfinite(self.uncertainty_m) and \
             usable(Datum(self.method, self.offset_m, self.uncertainty_m))
 

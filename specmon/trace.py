@@ -123,12 +123,12 @@ class Trace:
         present = set(d.columns)  # one look at the column index (a pandas membership test costs µs)
 
         def has(*names: str) -> bool:
-            return all(n in present and d[n].notna().any() for n in names)
+            return all(n in present and _any_value(d[n]) for n in names)
 
         offset = datum.offset_m if datum is not None else 0.0
         pos = positions if positions is not None else frame.Positions.of(d[S.LAT], d[S.LON])
         x, y = pos.xy(runway)
-        h = np.asarray(d[S.ALT] + offset, dtype=float) - runway.elevation_m
+        h = (d[S.ALT].to_numpy(dtype=float, na_value=np.nan) + offset) - runway.elevation_m
         out: dict[str, Any] = {S.X: x, S.Y: y, S.H: h}
         basis = "ground"
         if has(S.BODY_U, S.BODY_V, S.BODY_W):
@@ -137,10 +137,13 @@ class Trace:
         else:
             t = d[S.TIME].to_numpy(dtype=float)
             if has(S.GROUNDSPEED, S.TRACK):
-                climb = frame.derivative(t, h)
-                if S.VERTICAL_RATE in present:
+                if S.VERTICAL_RATE in present:  # the reported rate, the altitude's where it has none
                     climb = d[S.VERTICAL_RATE].to_numpy(dtype=float, na_value=np.nan)
-                    climb = np.where(np.isnan(climb), frame.derivative(t, h), climb)
+                    unknown = np.isnan(climb)
+                    if unknown.any():
+                        climb = np.where(unknown, frame.derivative(t, h), climb)
+                else:
+                    climb = frame.derivative(t, h)
                 out[S.U], out[S.V], out[S.W] = frame.ground_velocity(d[S.GROUNDSPEED], d[S.TRACK], climb, runway)
             else:
                 out[S.U] = -frame.derivative(t, x)
@@ -165,6 +168,15 @@ class Trace:
         with path.open("w", newline="") as fh:
             fh.write(f"# {TRACE_FORMAT} {json.dumps(meta, default=_json_default)}\n")
             self.data.to_csv(fh, index=False, float_format="%.17g")
+
+
+def _any_value(column: pd.Series) -> bool:
+    """Whether ``column`` holds a value (not NaN/NA anywhere): numpy's test on a float
+    column (7 µs), pandas' on any other (90 µs)."""
+    values = column.to_numpy()
+    if values.dtype.kind == "f":
+        return not np.isnan(values).all()
+    return bool(column.notna().any())
 
 
 def signal_table(columns: dict[str, Any], index=None) -> pd.DataFrame:
