@@ -291,14 +291,22 @@ def _ground_altitudes(part: Trace, rw: Runway, datum: Datum, positions=None) -> 
     d = part.data
     if S.ONGROUND not in d.columns or not datum.resolved:
         return part
-    hole = d[S.ALT].isna().to_numpy() & (d[S.ONGROUND].to_numpy(dtype=float) > 0.5)
+    column = d[S.ALT]
+    plain = column.dtype == np.float64  # numpy's tests then (µs), not pandas' (a setitem costs a ms)
+    alt = column.to_numpy() if plain else None
+    hole = (np.isnan(alt) if plain else column.isna().to_numpy()) & (d[S.ONGROUND].to_numpy(dtype=float) > 0.5)
     if not hole.any():
         return part
     from .frame import position
 
     x = positions.xy(rw)[0] if positions is not None else position(d[S.LAT], d[S.LON], np.zeros(len(d)), rw)[0]
     d = d.copy()
-    d.loc[hole, S.ALT] = ground_altitude(x[hole], rw, datum)
+    if plain:
+        alt = alt.copy()
+        alt[hole] = ground_altitude(x[hole], rw, datum)
+        d[S.ALT] = alt
+    else:
+        d.loc[hole, S.ALT] = ground_altitude(x[hole], rw, datum)
     return part.with_(data=d)
 
 
