@@ -311,7 +311,7 @@ def _iso(t: float) -> str:
 @dataclass
 class Judged:
     """What a worker sends back for one flight: rows, not traces (they stay where they were cut),
-    and, for a flight whose datum is unresolved, its prepared track (:class:`specmon.check.Prepared`:
+    and, for a flight whose datum is unresolved, its prepared track (:class:`specmon.checker.Prepared`:
     cleaned and cut into approaches), so that judging it again with a lent datum skips that part."""
 
     flight_id: str
@@ -320,7 +320,7 @@ class Judged:
     datum: list[DatumSample]
     needs_datum: bool
     seconds: dict[str, float] = field(default_factory=dict)
-    prepared: object | None = None  # specmon.check.Prepared, only when needs_datum
+    prepared: object | None = None  # specmon.checker.Prepared, only when needs_datum
     deferred: bool = False  # not judged yet: no approach fixes its datum (judged once one is lent, or not)
 
 
@@ -332,7 +332,7 @@ def judge_flights(items: list, opts, hints: dict[str, Datum] | None = None) -> l
     A flight none of whose approaches fixes its datum is not judged the first time: it comes
     back deferred, with its approaches' window starts (what lending looks at), and is judged
     once, with the datum its neighbours lend or without one."""
-    from .check import Prepared, judge_prepared, prepare, unresolved_approaches
+    from .checker import Prepared, judge_prepared, prepare, unresolved_approaches
     from .results_table import approach_rows, flight_row
 
     out = []

@@ -262,7 +262,7 @@ def test_a_flight_without_its_own_datum_is_judged_once_at_the_windows_it_reports
     from dataclasses import replace
 
     from specmon.adapters import read_tracks
-    from specmon.check import judge_prepared, prepare, unresolved_approaches
+    from specmon.checker import judge_prepared, prepare, unresolved_approaches
 
     waiting = 0
     for path in sorted((ROOT.parent / "shared" / "flights" / "opensky").glob("*.csv")):

@@ -46,7 +46,9 @@ def window(data, x_max: float = 800.0) -> pd.DataFrame:
 
 
 def errors(data, states=STATES, x_max: float = 800.0) -> pd.DataFrame:
-    """|estimate - truth| per state on the window."""
+    """|estimate - truth| per state on the window (of several runs pooled, for a list)."""
+    if isinstance(data, (list, tuple)):
+        return pd.concat([errors(one, states, x_max) for one in data], ignore_index=True)
     d = window(data, x_max)
     return pd.DataFrame({s: (d["est_" + s] - d["true_" + s]).abs() for s in states
                          if "est_" + s in d and "true_" + s in d})
@@ -66,23 +68,52 @@ def errors_by_distance(data, edges=(-100.0, 20.0, 100.0, 200.0, 400.0, 600.0, 80
     return out
 
 
+def without_estimate(data, x_max: float = 800.0) -> list[dict]:
+    """Every stretch of the window in which the controllers had no valid estimate (``est_valid``
+    false: before the first good frame, after a lost frame or one without a pose): its start
+    and end (time and true x) and its duration (to the next sample)."""
+    d = window(data, x_max)
+    if "est_valid" not in d or not len(d):
+        return []
+    t = d["time"].to_numpy(float)
+    x = d["true_x"].to_numpy(float)
+    bad = ~d["est_valid"].to_numpy(bool)
+    step = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    out, start = [], None
+    for i in range(len(t) + 1):
+        if i < len(t) and bad[i]:
+            if start is None:
+                start = i
+        elif start is not None:
+            end = i - 1
+            out.append({"t_start": float(t[start]), "t_end": float(t[end]), "x_start": float(x[start]),
+                        "x_end": float(x[end]), "duration_s": float(t[end] - t[start] + step)})
+            start = None
+    return out
+
+
 def table3(data, states=STATES, x_max: float = 800.0) -> pd.DataFrame:
     """Rows mean, std; one column per state (Table 3 of the paper)."""
     e = errors(data, states, x_max)
     return pd.DataFrame({"mean": e.mean(), "std": e.std(ddof=0)}).T
 
 
-def table3_beside_paper(runs: dict[str, object], states=STATES, x_max: float = 800.0) -> pd.DataFrame:
-    """Our tables (``{"vision": trace, "vision + h_baro": trace}``) with the paper's rows beside them."""
+def table3_beside_paper(runs: dict, states=STATES, x_max: float = 800.0) -> pd.DataFrame:
+    """Our tables with the paper's rows beside them.  ``runs`` maps a label (``"vision"``,
+    ``"vision + h_baro"``) or a (label, source) pair (``("vision", "nominal instruments")``)
+    to a trace or a list of traces (pooled)."""
     rows = []
-    for label, data in runs.items():
+    done = set()
+    for key, data in runs.items():
+        label, source = key if isinstance(key, tuple) else (key, "specmon")
         ours = table3(data, states, x_max)
         for stat in ("mean", "std"):
-            rows.append({"run": label, "source": "specmon", "stat": stat} | ours.loc[stat].to_dict())
-            if label in PAPER_TABLE3:
+            if label in PAPER_TABLE3 and (label, stat) not in done:
                 paper = PAPER_TABLE3[label]
                 rows.append({"run": label, "source": "paper", "stat": stat}
                             | {s: paper[s][0 if stat == "mean" else 1] for s in states if s in paper})
+                done.add((label, stat))
+            rows.append({"run": label, "source": source, "stat": stat} | ours.loc[stat].to_dict())
     return pd.DataFrame(rows).set_index(["run", "stat", "source"])
 
 
