@@ -287,7 +287,7 @@ def run_dataset(args, opts) -> int:
         from rich.console import Console
 
         from ..api import stats
-        from .fleet_stats import print_summary
+        from .stats import print_summary
 
         console = Console()
         for finding in res.findings:
