@@ -148,3 +148,28 @@ def test_a_roll_out_seen_after_the_approach_makes_it_landed(tmp_path, opts):
     assert a.runway.name == "LFPO/06" and a.outcome == "landed"
     # the datum's account does not contradict it: it found no altitude to fix, not "no touchdown"
     assert not a.datum.resolved and "no touchdown" not in a.datum.detail
+
+
+def test_theil_sen_slope_is_scipys_on_real_approaches_and_on_ties():
+    """The glide-path slope (written out for speed) is scipy's Theil-Sen estimate to the bit: on
+    every real approach's altitude against distance (25-ft steps: many equal slopes) and on
+    samples with repeated distances."""
+    from scipy.stats import theilslopes
+
+    from specmon.glidepath import theil_sen_slope
+
+    runs = []
+    for path in REAL:
+        (trace,) = read_tracks(path)
+        for a in check_trace(trace, CheckOptions(spec=load_spec("paper"), aircraft=profile("A320"))).approaches:
+            d = a.approach_trace.data
+            keep = (d.x.to_numpy(float) > 0) & np.isfinite(d.alt.to_numpy(float))
+            runs.append((d.alt.to_numpy(float)[keep], d.x.to_numpy(float)[keep]))
+    rng = np.random.default_rng(5)
+    x = np.repeat(rng.uniform(0, 8000, 40), 3)  # each distance three times
+    runs.append((np.round(x * 0.05 + rng.normal(0, 10, len(x)), 0), x))
+    assert len(runs) >= 20
+    for y, x in runs:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            expected = theilslopes(y, x)[0]
+        assert theil_sen_slope(y, x) == expected
