@@ -399,7 +399,8 @@ def run_fleet(batches: Iterator[Batch], cutter: FlightCutter, opts, submit: Call
     ``submit(fn, traces, hints)`` runs ``fn(traces, opts, hints)`` and returns a future (``concurrent.futures`` or Dask's); results are taken
     in submission order, so a run's output does not depend on which worker is faster.  A flight
     whose datum cannot be fixed waits until every flight that may start within 3 h of it has
-    been judged, then is judged again with its neighbours' datum (as ``specmon check DIR`` does).
+    been judged, then is judged with its neighbours' datum (as ``specmon check DIR`` does): again,
+    or, where none of its approaches fixes its datum, for the first time (see :func:`judge_flights`).
     ``sink.write(judged)`` receives each flight's final rows; ``done`` holds flight ids already
     in the sink (a resumed run), which are not judged again.
     """
