@@ -85,13 +85,14 @@ def content_end(fh) -> tuple[int, int, int]:
 BLOCK = 1 << 16
 
 
-def marker_counts(fh, marker: bytes, block: int = BLOCK, end: int | None = None) -> np.ndarray:
-    """How often ``marker`` (a record's first bytes) occurs in each ``block``-byte block of a
-    binary file object: a log's blocks hold hundreds of record starts, random bytes or padding
-    about none, so the count tells data from garbage without decoding anything (a 2 GB file
-    is read once, in about 3 s, in bounded memory).  ``end``: count only the bytes before it."""
+def marker_counts(fh, marker: bytes | tuple[bytes, ...], block: int = BLOCK, end: int | None = None) -> np.ndarray:
+    """How often ``marker`` (a record's first bytes; or any of several) occurs in each
+    ``block``-byte block of a binary file object: a log's blocks hold hundreds of record
+    starts, random bytes or padding about none, so the count tells data from garbage without
+    decoding anything (a 2 GB file is read once, in a few seconds, in bounded memory).
+    ``end``: count only the bytes before it."""
+    markers = (marker,) if isinstance(marker, bytes) else tuple(marker)
     counts = []
-    fh.seek(0)
     chunk_size = block * 256
     left = fh.seek(0, 2) if end is None else end
     fh.seek(0)
@@ -100,7 +101,8 @@ def marker_counts(fh, marker: bytes, block: int = BLOCK, end: int | None = None)
         if not chunk:
             break
         left -= len(chunk)
-        counts.extend(chunk.count(marker, i, i + block + len(marker) - 1) for i in range(0, len(chunk), block))
+        counts.extend(sum(chunk.count(m, i, i + block + len(m) - 1) for m in markers)
+                      for i in range(0, len(chunk), block))
     return np.asarray(counts, dtype=np.int64)
 
 

@@ -1,7 +1,8 @@
 """What the three flight-log readers (tlog, DataFlash, ULog) share: pure helpers.
 
 Attitude conversions, body-frame velocity, resampling onto the position clock, the check
-that finds the stretches of a file no decoded message covers, and the final assembly of a
+that finds the stretches of a file no decoded message covers, the pre-scan that keeps
+gigabytes of garbage from pymavlink (:func:`log_extent`), and the final assembly of a
 :class:`specmon.trace.Trace` with its quality findings.
 """
 
@@ -11,6 +12,7 @@ import contextlib
 import io
 import os
 import sys
+import tempfile
 from dataclasses import dataclass
 from typing import Iterator
 
@@ -20,6 +22,8 @@ import pandas as pd
 from specmon import signals as S
 from specmon.errors import InputError
 from specmon.trace import Finding, Trace
+
+from ._common import BLOCK, content_end, marker_counts
 
 VELOCITY_NOTE_BODY = ("u, v, w are body-frame velocities (paper §II.B; x forward, y right, z down): the "
                       "NED ground velocity {source} rotated by the logged attitude (φ, θ, ψ)")
@@ -286,3 +290,94 @@ def make_trace(d: pd.DataFrame, source: str, fmt: str, aircraft: dict, meta: dic
     trace = Trace(data=d, source=str(source), format=fmt, aircraft=aircraft, alt_datum="msl",
                   quality=list(quality), meta=dict(meta))
     return trace
+
+
+# --- garbage in a binary log: what the library is not given ----------------------------------
+
+# A 64 KiB block of a log holds hundreds of record starts (a DataFlash message header, a tlog
+# record's receive time), random bytes about none, padding none.  Blocks with fewer are not
+# log data: pymavlink's indexers, resynchronising byte by byte, spend up to a second per MB of
+# them (and index phantom records in random bytes), so they are kept from it (measured on the
+# F3A logs, bench/bench_garbage.py).
+MIN_MARKERS_PER_BLOCK = 16
+GIVE_UP_BYTES = 64 << 20  # a damaged middle this large, and most of the file: not read at all
+
+
+@dataclass(frozen=True)
+class Extent:
+    """The byte ranges of a log file that its reader is given (``kept``, in file order), the
+    rest being blocks without log records; ``padded``: all after the last range is padding."""
+
+    kept: tuple[tuple[int, int], ...]
+    size: int
+    padded: bool = False
+
+    @property
+    def end(self) -> int:
+        return self.kept[-1][1]
+
+    @property
+    def whole(self) -> bool:
+        return self.kept == ((0, self.size),)
+
+    def original(self, offsets) -> np.ndarray:
+        """Offsets in the copy of the ``kept`` ranges back to offsets in the file."""
+        offsets = np.asarray(offsets, dtype=np.int64)
+        if len(self.kept) == 1:
+            return offsets + self.kept[0][0]
+        copy_starts = np.cumsum([0] + [b - a for a, b in self.kept[:-1]])
+        k = np.searchsorted(copy_starts, offsets, side="right") - 1
+        return offsets - copy_starts[k] + np.array([a for a, _ in self.kept], dtype=np.int64)[k]
+
+    def copy(self, source: str, folder: str | None = None, suffix: str = "") -> str:
+        """A temporary file holding the ``kept`` byte ranges of ``source``, one after the other
+        (the caller removes it)."""
+        fd, tmp = tempfile.mkstemp(suffix=suffix, dir=folder)
+        with os.fdopen(fd, "wb") as out, open(source, "rb") as fh:
+            for a, b in self.kept:
+                fh.seek(a)
+                while a < b:
+                    chunk = fh.read(min(b - a, 1 << 24))
+                    if not chunk:
+                        break
+                    out.write(chunk)
+                    a += len(chunk)
+        return tmp
+
+
+def log_extent(source: str, size: int, markers: bytes | tuple[bytes, ...], records: str, log: str,
+               beyond: str) -> Extent:
+    """The byte ranges of ``source`` to read: runs of two or more blocks with fewer than
+    MIN_MARKERS_PER_BLOCK record starts (``markers``) left out, less one block of slack on
+    each side (a record may run into them); padding at the end is found from the end and not
+    scanned.  An InputError when the file before its last log data is mostly garbage.
+    ``records``/``log``/``beyond`` name what is missing in the messages ("DataFlash messages",
+    "a DataFlash log", "its header")."""
+    with open(source, "rb") as fh:
+        content = content_end(fh)[0]
+        counts = marker_counts(fh, markers, end=content)
+    log_like = counts >= MIN_MARKERS_PER_BLOCK
+    if not log_like.any():
+        if size <= 2 * BLOCK:  # too short to tell: the reader decides
+            return Extent(((0, size),), size)
+        raise InputError(f"no {records} in {size} bytes beyond {beyond}", source)
+    last = int(np.flatnonzero(log_like)[-1])
+    garbage = int((~log_like[:last + 1]).sum()) * BLOCK
+    if garbage > GIVE_UP_BYTES and garbage > (last + 1) * BLOCK / 2:
+        raise InputError(f"mostly not {log}: {garbage >> 20} of the first {(last + 1) * BLOCK >> 20} "
+                         f"MiB hold no {records} (random data or padding); not read", source)
+    keep = log_like.copy()
+    keep[1:] |= log_like[:-1]  # the blocks next to log data: a record may run into them
+    keep[:-1] |= log_like[1:]
+    keep[0] = True
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], keep.astype(np.int8), [0]])))
+    kept = tuple((int(a) * BLOCK, min(size, int(b) * BLOCK)) for a, b in zip(edges[::2], edges[1::2]))
+    return Extent(kept, size, padded=content <= kept[-1][1] < size)
+
+
+def garbage_finding(start: int, size: int, padded: bool, t_last: float | None, records: str) -> Finding:
+    """The end of a file that was not read: padding, or blocks without ``records``."""
+    what = "padding (0x00 or 0xFF)" if padded else f"no {records} (random data or padding)"
+    return Finding("padding" if padded else "corrupt",
+                   f"bytes {start}-{size - 1} at the end ({size - start} bytes) hold {what}: not read",
+                   t_last, None, "warning")

@@ -30,7 +30,7 @@ from specmon.errors import InputError
 from specmon.trace import Finding, Trace
 
 from . import _logs
-from ._common import BLOCK, content_end, marker_counts, read_bytes
+from ._common import read_bytes
 
 WANTED = ["POS", "GPS", "ATT", "BARO", "ARSP", "CTUN", "IMU", "MSG"]
 BINARY_MAGIC = b"\xa3\x95"
@@ -80,50 +80,20 @@ def read(path, gps_instance: int = 0, **_options) -> list[Trace]:
 
 # --- binary --------------------------------------------------------------------------------
 
-# A 64 KiB block of a DataFlash log holds a thousand message headers (0xA3 0x95); random
-# bytes about one, padding none.  Blocks with fewer are not log data: pymavlink's indexer,
-# resynchronising byte by byte, spends ~1 s per MB of them (0x00 padding) or ~40 ms per MB
-# (random bytes), so they are kept from it (measured on the F3A .bin, bench/bench_garbage.py).
-MIN_HEADERS_PER_BLOCK = 16
-GIVE_UP_BYTES = 64 << 20  # a damaged middle this large, and most of the file: not read at all
-
-
-def _log_extent(source: str, size: int) -> tuple[list[tuple[int, int]], bool]:
-    """The byte ranges to read (runs of two or more blocks without DataFlash headers left out,
-    less one block of slack on each side), and whether all after the last range is padding;
-    an InputError when the file before its last log data is mostly garbage."""
-    with open(source, "rb") as fh:
-        content = content_end(fh)[0]  # padding at the end: found from the end, not scanned for headers
-        counts = marker_counts(fh, BINARY_MAGIC, end=content)
-        log_like = counts >= MIN_HEADERS_PER_BLOCK
-        if not log_like.any():
-            if size <= 2 * BLOCK:  # too short to tell: the reader decides
-                return [(0, size)], False
-            raise InputError(f"no DataFlash messages in {size} bytes beyond its header", source)
-        last = int(np.flatnonzero(log_like)[-1])
-        garbage = int((~log_like[:last + 1]).sum()) * BLOCK
-        if garbage > GIVE_UP_BYTES and garbage > (last + 1) * BLOCK / 2:
-            raise InputError(f"mostly not a DataFlash log: {garbage >> 20} of the first {(last + 1) * BLOCK >> 20} "
-                             "MiB hold no DataFlash messages (random data or padding); not read", source)
-        keep = log_like.copy()
-        keep[1:] |= log_like[:-1]  # the blocks next to log data: a message may run into them
-        keep[:-1] |= log_like[1:]
-        keep[0] = True
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], keep.astype(np.int8), [0]])))
-        kept = [(int(a) * BLOCK, min(size, int(b) * BLOCK)) for a, b in zip(edges[::2], edges[1::2])]
-        end = kept[-1][1]
-        padded = content <= end < size
-    return kept, padded
+# The pre-scan that keeps garbage blocks from pymavlink (a 64 KiB block of a DataFlash log
+# holds a thousand message headers 0xA3 0x95, random bytes about one, padding none):
+# :func:`specmon.adapters._logs.log_extent`.
+RECORDS = "DataFlash messages"
 
 
 def _read_binary(source: str, size: int, gps_instance: int) -> Trace:
     from pymavlink import DFReader
 
-    kept, padded = _log_extent(source, size)
-    end = kept[-1][1]
+    extent = _logs.log_extent(source, size, BINARY_MAGIC, RECORDS, "a DataFlash log", "its header")
+    end = extent.end
     read_path, tmp = source, None
-    if kept != [(0, size)]:  # pymavlink reads a copy without the stretches that hold no log
-        read_path, tmp = _copy_of(source, kept)
+    if not extent.whole:  # pymavlink reads a copy without the stretches that hold no log
+        read_path = tmp = extent.copy(source, suffix=".bin")
     try:
         with _logs.quiet(fd_level=True):
             try:
@@ -141,9 +111,9 @@ def _read_binary(source: str, size: int, gps_instance: int) -> Trace:
     quality: list[Finding] = []
     if index is not None:
         starts, lengths, numbers = index
-        starts = _original_offsets(starts, kept)
+        starts = extent.original(starts)
         for table in rows.values():
-            table["line"] = _original_offsets(table["line"].to_numpy(), kept)
+            table["line"] = extent.original(table["line"].to_numpy())
         times = _times_of(rows, starts)
         t_before = lambda ofs: _nearest_time(times, starts, ofs, before=True)  # noqa: E731
         t_after = lambda ofs: _nearest_time(times, starts, ofs, before=False)  # noqa: E731
@@ -152,7 +122,7 @@ def _read_binary(source: str, size: int, gps_instance: int) -> Trace:
         if end < size:  # the undecoded end of what was read belongs to what was not
             if stretches and stretches[-1].end >= end:
                 end = stretches.pop().start
-            quality.append(_garbage_finding(end, size, padded, t_before(end)))
+            quality.append(_logs.garbage_finding(end, size, extent.padded, t_before(end), RECORDS))
         else:
             stretches, tail = _logs.split_tail(stretches, size, int(lengths.max()) if len(lengths) else 256)
         quality += _logs.stretch_findings(stretches, t_before, t_after, "DataFlash message")
@@ -163,38 +133,6 @@ def _read_binary(source: str, size: int, gps_instance: int) -> Trace:
     for table in rows.values():
             table["line"] = np.searchsorted(starts, table["line"].to_numpy()) + 1
     return _trace(rows, counts, quality, source, "bin", clock, "number of the message in the log (1-based)")
-
-
-def _copy_of(source: str, kept: list[tuple[int, int]]) -> tuple[str, str]:
-    """A temporary file holding the ``kept`` byte ranges of ``source``, one after the other."""
-    fd, tmp = tempfile.mkstemp(suffix=".bin")
-    with os.fdopen(fd, "wb") as out, open(source, "rb") as fh:
-        for a, b in kept:
-            fh.seek(a)
-            while a < b:
-                chunk = fh.read(min(b - a, 1 << 24))
-                if not chunk:
-                    break
-                out.write(chunk)
-                a += len(chunk)
-    return tmp, tmp
-
-
-def _original_offsets(offsets, kept: list[tuple[int, int]]) -> np.ndarray:
-    """Offsets in the copy of ``kept`` ranges back to offsets in the file."""
-    offsets = np.asarray(offsets, dtype=np.int64)
-    if len(kept) == 1:
-        return offsets + kept[0][0]
-    copy_starts = np.cumsum([0] + [b - a for a, b in kept[:-1]])
-    k = np.searchsorted(copy_starts, offsets, side="right") - 1
-    return offsets - copy_starts[k] + np.array([a for a, _ in kept], dtype=np.int64)[k]
-
-
-def _garbage_finding(start: int, size: int, padded: bool, t_last: float | None) -> Finding:
-    what = "padding (0x00 or 0xFF)" if padded else "no DataFlash messages (random data or padding)"
-    return Finding("padding" if padded else "corrupt",
-                   f"bytes {start}-{size - 1} at the end ({size - start} bytes) hold {what}: not read",
-                   t_last, None, "warning")
 
 
 def _binary_index(conn):

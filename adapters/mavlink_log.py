@@ -2,9 +2,11 @@
 
 A tlog is a sequence of records: an 8-byte big-endian timestamp (µs since the Unix epoch,
 when the ground station received the packet) followed by one MAVLink 1 (0xFE) or MAVLink 2
-(0xFD) packet.  pymavlink's ``mavlink_connection`` opens it as an mmap-indexed log; we ask it
-only for the message types we use (``recv_match(type=[...])`` skips the rest through its
-index, which is what makes a large tlog quick to read).
+(0xFD) packet.  pymavlink's ``mavmmaplog`` opens it as an mmap-indexed log; we ask it only
+for the message types we use (``recv_match(type=[...])`` skips the rest through its index,
+which is what makes a large tlog quick to read).  Blocks of the file that hold no tlog
+records (padding, random bytes: pymavlink's indexer would walk them byte by byte in Python)
+are left out by a pre-scan before pymavlink sees the file, as for DataFlash logs.
 
 Signals, one Trace per system id that sent positions:
 
@@ -19,10 +21,12 @@ Signals, one Trace per system id that sent positions:
 from __future__ import annotations
 
 import importlib
+import mmap
 import os
 import pkgutil
 import tempfile
 from collections import Counter, defaultdict
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -32,6 +36,7 @@ from specmon.errors import InputError
 from specmon.trace import Finding, Trace
 
 from . import _logs
+from ._common import BLOCK, content_end
 from .mavlink_clock import VehicleClock
 
 FORMAT = "tlog"
@@ -87,36 +92,40 @@ def read(path, sysid: int | None = None, dialect: str = "ardupilotmega", **_opti
     source = str(path)
     size = _logs.file_size(source)
     _check_dialect(dialect, source)
-    from pymavlink import mavutil
+    extent = _tlog_extent(source, size)
 
     rows: dict[tuple[int, str], list[tuple]] = defaultdict(list)
     heartbeats: dict[int, dict] = {}
     bad_data: list[tuple[float, str]] = []
-    damage: list[Finding] = []
     clocks: dict[int, VehicleClock] = {}
-    readable, readable_size = source, size
     with _logs.quiet(), tempfile.TemporaryDirectory() as tmp:
+        # pymavlink reads a copy without the blocks that hold no tlog records
+        readable = source if extent.whole else extent.copy(source, tmp, ".tlog")
+        valid = None
         try:
-            conn = mavutil.mavlink_connection(source, dialect=dialect)
+            conn = _open(readable, dialect)
         except Exception as exc:  # pymavlink raises anything from OSError to struct.error
             # Its indexer stops on bytes that look like the first record of a message type but do
             # not decode (pymavlink 2.4.50: AttributeError '_instance_field' after 2 KB of
             # garbage): the records that are valid are read from a copy without the rest.
-            readable, damage = _valid_copy(source, size, dialect, tmp)
-            if readable is None:
+            valid = _valid_copy(readable, dialect, tmp)
+            if valid is None:
                 raise InputError(f"no valid tlog record: pymavlink cannot open it as a MAVLink log "
                                  f"({type(exc).__name__}: {exc})", source) from None
-            readable_size = os.path.getsize(readable)
             try:
-                conn = mavutil.mavlink_connection(readable, dialect=dialect)
+                conn = _open(valid.path, dialect)
             except Exception as exc2:
                 raise InputError(f"pymavlink cannot open it as a MAVLink log: {exc2}", source) from None
+
+        def to_source(offsets) -> np.ndarray:  # offsets in the file pymavlink read -> in ``source``
+            return extent.original(valid.records.original(offsets) if valid else offsets)
+
         try:
             _collect(conn, rows, heartbeats, bad_data, clocks)
-            index = _packet_index(conn, readable_size)
+            index = _packet_index(conn, os.path.getsize(valid.path if valid else readable), to_source)
         finally:
             conn.close()
-        quality = damage + _file_findings(index, readable_size, bad_data, readable)
+    quality = _file_findings(index, source, extent, valid, bad_data)
     systems = sorted({sid for (sid, mtype) in rows if mtype in POSITION_TYPES})
     if not systems:
         counts = Counter({mtype: len(v) for (sid, mtype), v in rows.items()})
@@ -145,24 +154,127 @@ def read(path, sysid: int | None = None, dialect: str = "ardupilotmega", **_opti
     return traces
 
 
-# --- a damaged log -----------------------------------------------------------------------------
-def _valid_copy(source: str, size: int, dialect: str, folder: str) -> tuple[str | None, list[Finding]]:
-    """A copy of the valid tlog records of ``source`` in ``folder`` (None if there is none), and a
-    finding per damaged byte range left out, in the original file's offsets."""
-    mav = importlib.import_module(f"pymavlink.dialects.v20.{dialect}").MAVLink(None)
+def _open(path: str, dialect: str):
+    """pymavlink's mmap-indexed tlog reader, whatever the file's name: ``mavlink_connection``
+    picks a reader by the name (a ``.bin`` is read as DataFlash, a ``.log`` as DataFlash text,
+    a path with ``:`` is a network address, one with ``/bin/`` is executed)."""
+    from pymavlink import mavutil
+
+    mavutil.set_dialect(dialect)
+    return mavutil.mavmmaplog(path)
+
+
+# --- garbage: what pymavlink is not given --------------------------------------------------
+
+# The pre-scan counts tlog record starts per 64 KiB block.  Every record starts with its
+# receive time, 8 bytes big-endian µs since the epoch, whose first three bytes change once in
+# 2^40 µs (12.7 days): they are the marker, taken from the log's first record (and the values
+# either side, for a log that crosses a boundary).  The F3A tlog's blocks hold 1421-1452 of
+# them; 64 MiB of random bytes 6, of NUL bytes none (measured); a block of records holds at
+# least 65536 / MAX_RECORD = 227.  Records more than a day from the log's median are dropped
+# anyway (``_Index.plausible``).
+RECORDS = "tlog records"
+_TOP_2000, _TOP_2100 = _EPOCH_2000_US >> 48, _EPOCH_2100_US >> 48  # the second byte of a receive time
+
+
+def _tlog_extent(source: str, size: int) -> _logs.Extent:
+    """The byte ranges of ``source`` pymavlink is given (:func:`_logs.log_extent`); an
+    InputError when the first 64 MiB hold no two consecutive tlog records."""
     with open(source, "rb") as fh:
-        data = fh.read()
-    records: list[tuple[int, int, float]] = []  # (start, end, receive time)
-    ofs = 0
-    while ofs + 10 <= size:
-        rec = _record_at(data, ofs, mav, records[-1][2] if records else None)
-        if rec is None:
-            ofs += 1  # not a record: look for the next one byte by byte
-            continue
-        records.append((ofs, ofs + rec[0], rec[1]))
-        ofs += rec[0]
-    if not records:
-        return None, []
+        content, _, pad = content_end(fh)
+        limit = min(content, _logs.GIVE_UP_BYTES)
+        first = _first_record_time(fh, limit)
+    if first is None:
+        if size <= 2 * BLOCK:  # too short to tell: the record-by-record scan decides
+            return _logs.Extent(((0, size),), size)
+        if content == 0:
+            raise InputError(f"holds only padding ({size} bytes of 0x{pad:02x}), no tlog record", source)
+        raise InputError(f"not a MAVLink tlog: no two consecutive tlog records (receive time and MAVLink "
+                         f"packet) in its first {limit} bytes (random data or padding); not read", source)
+    top = first >> 40
+    markers = tuple((top + d).to_bytes(3, "big") for d in (-1, 0, 1))
+    extent = _logs.log_extent(source, size, markers, RECORDS, "a MAVLink tlog", "its first records")
+    if extent.padded:  # no padding at all for pymavlink (its reader reports a 'Bad prefix' in it)
+        a, _ = extent.kept[-1]
+        extent = replace(extent, kept=(*extent.kept[:-1], (a, max(a + 1, content))))
+    return extent
+
+
+def _first_record_time(fh, limit: int) -> int | None:
+    """Receive time (µs) of the first of two consecutive plausible records (a receive time
+    between 2000 and 2100, then a MAVLink packet; the second within a day of the first) in
+    the first ``limit`` bytes; candidates found with numpy, 1 MiB at a time."""
+    step = 1 << 20
+    for start in range(0, limit, step):
+        fh.seek(start)
+        chunk = fh.read(min(step, limit - start) + 2 * MAX_RECORD + 10)
+        buf = np.frombuffer(chunk, dtype=np.uint8)
+        n = min(step, len(buf) - 10)
+        if n <= 0:
+            break
+        second = buf[1:n + 1]
+        marker = buf[8:n + 8]
+        for i in np.flatnonzero((buf[:n] == 0) & (second >= _TOP_2000) & (second <= _TOP_2100)
+                                & ((marker == 0xFD) | (marker == 0xFE))):
+            t0 = _plausible_record(chunk, int(i))
+            if t0 is None:
+                continue
+            nxt = int(i) + _record_length(chunk[i + 8], chunk[i + 9], chunk[i + 10])
+            t1 = _plausible_record(chunk, nxt)
+            if t1 is not None and abs(t1 - t0) <= 86_400 * 10**6:
+                return t0
+    return None
+
+
+def _plausible_record(chunk: bytes, ofs: int) -> int | None:
+    """The receive time (µs) of a record at ``ofs`` whose header looks like one, else None."""
+    if ofs + 11 > len(chunk) or chunk[ofs + 8] not in (0xFD, 0xFE):
+        return None
+    tusec = int.from_bytes(chunk[ofs:ofs + 8], "big")
+    return tusec if _EPOCH_2000_US <= tusec <= _EPOCH_2100_US else None
+
+
+# --- a damaged log -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _ValidCopy:
+    """The valid records of a file pymavlink rejected, copied: ``path``; where they are in the
+    file (``records``, an extent of it); the damaged stretches between them (file offsets) with
+    the receive times of the records around each."""
+
+    path: str
+    records: _logs.Extent
+    damaged: list[tuple[_logs.Stretch, float | None, float | None]]
+
+
+def _valid_copy(path: str, dialect: str, folder: str) -> _ValidCopy | None:
+    """A copy of the valid tlog records of ``path`` in ``folder`` (None if there is none).
+
+    A Python scan, record by record and byte by byte through damage: only ever given what the
+    pre-scan kept (the log and a block of slack around it), and the file is mapped, not read."""
+    mav = importlib.import_module(f"pymavlink.dialects.v20.{dialect}").MAVLink(None)
+    size = os.path.getsize(path)
+    with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as data:
+        records: list[tuple[int, int, float]] = []  # (start, end, receive time)
+        ofs = 0
+        while ofs + 10 <= size:
+            rec = _record_at(data, ofs, mav, records[-1][2] if records else None)
+            if rec is None:
+                ofs += 1  # not a record: look for the next one byte by byte
+                continue
+            records.append((ofs, ofs + rec[0], rec[1]))
+            ofs += rec[0]
+        if not records:
+            return None
+        runs: list[list[int]] = []  # consecutive records: one range of the copy
+        for a, b, _ in records:
+            if runs and runs[-1][1] == a:
+                runs[-1][1] = b
+            else:
+                runs.append([a, b])
+        copy = os.path.join(folder, "valid.tlog")
+        with open(copy, "wb") as out:
+            for a, b in runs:
+                out.write(data[a:b])
     starts = np.array([r[0] for r in records], dtype=np.int64)
     lengths = np.array([r[1] - r[0] for r in records], dtype=np.int64)
     times = np.array([r[2] for r in records])
@@ -175,17 +287,8 @@ def _valid_copy(source: str, size: int, dialect: str, folder: str) -> tuple[str 
         i = int(np.searchsorted(starts, o))
         return float(times[i]) if i < len(times) else None
 
-    damage = []
-    for s in _logs.uncovered(starts, lengths, size):
-        where = "at the end of the file" if s.end >= size else "inside the file"
-        damage.append(Finding("corrupt", f"bytes {s.start}-{s.end - 1} ({s.size} bytes, {where}) are not valid "
-                                         "tlog records: skipped; the valid records around them are read",
-                              time_before(s.start), time_after(s.end), "warning"))
-    path = os.path.join(folder, "valid.tlog")
-    with open(path, "wb") as out:
-        for a, b, _ in records:
-            out.write(data[a:b])
-    return path, damage
+    damaged = [(s, time_before(s.start), time_after(s.end)) for s in _logs.uncovered(starts, lengths, size)]
+    return _ValidCopy(copy, _logs.Extent(tuple((a, b) for a, b in runs), size), damaged)
 
 
 def _record_at(data: bytes, ofs: int, mav, t_prev: float | None) -> tuple[int, float] | None:
@@ -262,14 +365,17 @@ def _enum(name: str, value: int) -> str:
 
 
 class _Index:
-    """Every record pymavlink's indexer recognised: offset, length, receive time."""
+    """Every record pymavlink's indexer recognised: offset in the file, length, receive time,
+    and offset in the file pymavlink read (a copy without the garbage, or the file itself)."""
 
-    def __init__(self, offsets: np.ndarray, lengths: np.ndarray, times: np.ndarray):
-        order = np.argsort(offsets, kind="stable")
+    def __init__(self, offsets: np.ndarray, lengths: np.ndarray, times: np.ndarray, read_offsets: np.ndarray):
+        order = np.argsort(read_offsets, kind="stable")
         self.offsets, self.lengths, self.times = offsets[order], lengths[order], times[order]
+        self.read_offsets = read_offsets[order]
 
-    def message_number(self, offsets) -> np.ndarray:
-        return np.searchsorted(self.offsets, np.asarray(offsets, dtype=np.int64))
+    def message_number(self, read_offsets) -> np.ndarray:
+        """The record numbers (0-based) of records at these offsets in the file pymavlink read."""
+        return np.searchsorted(self.read_offsets, np.asarray(read_offsets, dtype=np.int64))
 
     def time_before(self, ofs: int) -> float | None:
         """Receive time of the last record that starts before ``ofs``."""
@@ -289,11 +395,12 @@ class _Index:
         if len(self.times) == 0:
             return self
         keep = np.abs(self.times - np.median(self.times)) < 86400.0
-        return _Index(self.offsets[keep], self.lengths[keep], self.times[keep])
+        return _Index(self.offsets[keep], self.lengths[keep], self.times[keep], self.read_offsets[keep])
 
 
-def _packet_index(conn, size: int) -> _Index | None:
-    """The offsets of the records pymavlink indexed (mavmmaplog only), with their lengths."""
+def _packet_index(conn, size: int, to_source) -> _Index | None:
+    """The records pymavlink indexed (mavmmaplog only), with their lengths; ``size``: of the file
+    it read, ``to_source``: its offsets -> the original file's."""
     offsets_by_type = getattr(conn, "offsets", None)
     data = getattr(conn, "data_map", None)
     if not isinstance(offsets_by_type, dict) or data is None:
@@ -309,18 +416,38 @@ def _packet_index(conn, size: int) -> _Index | None:
     stamp = np.zeros(len(offsets), dtype=np.float64)
     for k in range(8):  # big-endian µs, assembled byte by byte (vectorised)
         stamp = stamp * 256.0 + buf[offsets + k]
-    return _Index(offsets, lengths, stamp * 1e-6).plausible()
+    return _Index(to_source(offsets), lengths, stamp * 1e-6, offsets).plausible()
 
 
-def _file_findings(index: _Index | None, size: int, bad_data, source: str) -> list[Finding]:
-    out = []
+def _file_findings(index: _Index | None, source: str, extent: _logs.Extent, valid: _ValidCopy | None,
+                   bad_data) -> list[Finding]:
+    """Findings on the file as a whole, every byte range in the original file's offsets: what
+    the pre-scan left out at the end, what the valid-record copy left out, stretches pymavlink
+    skipped (packets of ids unknown to the dialect counted, the rest corrupt), a truncated end,
+    packets that failed to decode."""
+    size, end = extent.size, extent.end
+    out: list[Finding] = []
+    damaged = []  # the valid-record scan's stretches, in the file's offsets
+    for s, t0, t1 in valid.damaged if valid else []:
+        a, b = (int(o) for o in extent.original([s.start, s.end - 1]))
+        damaged.append((_logs.Stretch(a, b + 1), t0, t1))
+    tail = None  # where the part of the file that was not read begins
+    if end < size:
+        tail = end
     if index is not None:
         unknown: Counter = Counter()
         corrupt = []
         with open(source, "rb") as fh:
-            for s in _logs.uncovered(index.offsets, index.lengths, size):
+            for s in _logs.uncovered(index.offsets, index.lengths, end):
+                if any(d.start <= s.start and s.end <= d.end for d, _, _ in damaged):
+                    continue  # reported by the scan
+                if tail is not None and s.end >= end:
+                    tail = s.start  # the undecoded end of what was read belongs to what was not
+                    continue
                 fh.seek(s.start)
-                known = _unknown_frames(fh.read(min(s.size, 64 * 2**20)))
+                head = fh.read(min(s.size, 10))  # garbage fails here, before a 64 MiB read
+                known = (_unknown_frames(head + fh.read(min(s.size, 64 * 2**20) - 10))
+                         if len(head) == 10 and head[8] in (0xFD, 0xFE) else None)
                 if known:
                     unknown.update(known)
                 else:
@@ -329,12 +456,25 @@ def _file_findings(index: _Index | None, size: int, bad_data, source: str) -> li
             ids = ", ".join(str(i) for i in sorted(unknown))
             out.append(Finding("dialect", f"{sum(unknown.values())} packets with message ids {ids} "
                                           f"unknown to the dialect; skipped", severity="info"))
-        corrupt, tail = _logs.split_tail(corrupt, size, MAX_RECORD)
+    if tail is not None and damaged and damaged[-1][0].end >= end:
+        tail = min(tail, damaged.pop()[0].start)
+    for s, t0, t1 in reversed(damaged):  # first, as they are the reason the file was read from a copy
+        where = "at the end of the file" if s.end >= size else "inside the file"
+        out.insert(0, Finding("corrupt", f"bytes {s.start}-{s.end - 1} ({s.size} bytes, {where}) are not valid "
+                                      "tlog records: skipped; the valid records around them are read",
+                           t0, t1, "warning"))
+    if index is not None:
+        cut = None
+        if tail is None:
+            corrupt, cut = _logs.split_tail(corrupt, size, MAX_RECORD)
         out.extend(_logs.stretch_findings(corrupt, index.time_before, index.time_after, "tlog record"))
-        cut = _logs.overrun(index.offsets, index.lengths, size)
-        cut = tail if cut is None else cut
+        over = _logs.overrun(index.offsets, index.lengths, end)
+        cut = cut if over is None else over
         if cut is not None:
             out.append(_logs.truncation_finding(cut, size, "tlog record", index.time_before(cut)))
+    if tail is not None:
+        t_last = index.time_before(tail) if index is not None else None
+        out.append(_logs.garbage_finding(tail, size, extent.padded, t_last, RECORDS))
     if bad_data:
         reasons = Counter(r.split(" in msgID")[0] for _, r in bad_data)
         text = "; ".join(f"{n} × {r}" for r, n in reasons.most_common(3))

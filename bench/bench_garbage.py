@@ -39,6 +39,7 @@ CASES = {
     "ulg+nul": (ULG, "nul", ".ulg", F3A),
     "ulg+random": (ULG, "random", ".ulg", F3A),
     "tlog+nul": (TLOG, "nul", ".tlog", F3A),
+    "tlog+random": (TLOG, "random", ".tlog", F3A),
     "random as tlog": (None, "random", ".dat", [*F3A, "--format", "tlog"]),
     "random as bin": (None, "random", ".dat", [*F3A, "--format", "bin"]),
 }
