@@ -183,7 +183,7 @@ def _tlog_extent(source: str, size: int) -> _logs.Extent:
     with open(source, "rb") as fh:
         content, _, pad = content_end(fh)
         limit = min(content, _logs.GIVE_UP_BYTES)
-        first = _first_record_time(fh, limit)
+        first = _first_record(fh, limit)
     if first is None:
         if size <= 2 * BLOCK:  # too short to tell: the record-by-record scan decides
             return _logs.Extent(((0, size),), size)
@@ -191,17 +191,23 @@ def _tlog_extent(source: str, size: int) -> _logs.Extent:
             raise InputError(f"holds only padding ({size} bytes of 0x{pad:02x}), no tlog record", source)
         raise InputError(f"not a MAVLink tlog: no two consecutive tlog records (receive time and MAVLink "
                          f"packet) in its first {limit} bytes (random data or padding); not read", source)
+    start, first = first
     top = first >> 40
     markers = tuple((top + d).to_bytes(3, "big") for d in (-1, 0, 1))
     extent = _logs.log_extent(source, size, markers, RECORDS, "a MAVLink tlog", "its first records")
+    kept = list(extent.kept)
     if extent.padded:  # no padding at all for pymavlink (its reader reports a 'Bad prefix' in it)
-        a, _ = extent.kept[-1]
-        extent = replace(extent, kept=(*extent.kept[:-1], (a, max(a + 1, content))))
-    return extent
+        kept[-1] = (kept[-1][0], max(kept[-1][0] + 1, content))
+    if start > 0:
+        # Nor the garbage before the first records: pymavlink's indexer decodes the first record
+        # of each message type it meets, and a phantom one in garbage before the real ones stops
+        # it reading that type at all (1 MiB of random bytes before the F3A tlog: nothing read).
+        kept = [(max(a, start), b) for a, b in kept if b > start]
+    return replace(extent, kept=tuple(kept))
 
 
-def _first_record_time(fh, limit: int) -> int | None:
-    """Receive time (µs) of the first of two consecutive plausible records (a receive time
+def _first_record(fh, limit: int) -> tuple[int, int] | None:
+    """Offset and receive time (µs) of the first of two consecutive plausible records (a receive time
     between 2000 and 2100, then a MAVLink packet; the second within a day of the first) in
     the first ``limit`` bytes; candidates found with numpy, 1 MiB at a time."""
     step = 1 << 20
@@ -222,7 +228,7 @@ def _first_record_time(fh, limit: int) -> int | None:
             nxt = int(i) + _record_length(chunk[i + 8], chunk[i + 9], chunk[i + 10])
             t1 = _plausible_record(chunk, nxt)
             if t1 is not None and abs(t1 - t0) <= 86_400 * 10**6:
-                return t0
+                return start + int(i), t0
     return None
 
 

@@ -120,6 +120,25 @@ def test_garbage_inside_a_tlog_is_named_in_the_file_s_offsets(tmp_path, clean, m
     assert [f.message for f in trace.quality] == [f.message for f in whole.quality]
 
 
+def test_garbage_before_the_first_record_is_not_given_to_pymavlink(tmp_path, clean, monkeypatch):
+    """1 MiB of random bytes before the tlog: given them, pymavlink's indexer decodes phantom
+    first records of message types there and then reads no position at all (with this seed;
+    1 of 4 seeds tried); the reader starts at the first two consecutive records."""
+    from specmon.adapters import _logs
+
+    n = 1 << 20
+    bad = tmp_path / "start.tlog"
+    bad.write_bytes(random.Random(1).randbytes(n) + TLOG.read_bytes())
+    trace, got = verdicts(bad)
+    assert got == clean[1]
+    assert _line_and_time(trace) == _line_and_time(clean[0])
+    assert [f.message for f in _not_read(trace)] == [
+        f"corrupted bytes 0-{n - 1}: {n} bytes that are not tlog records skipped"]
+    monkeypatch.setattr(mavlink_log, "_tlog_extent", lambda source, size: _logs.Extent(((0, size),), size))
+    with pytest.raises(InputError, match="no position messages"):  # pymavlink given every byte
+        mavlink_log.read(str(bad))
+
+
 def test_a_file_mostly_garbage_is_refused_early(tmp_path):
     import numpy as np
 
