@@ -346,15 +346,17 @@ class Extent:
 
 
 def log_extent(source: str, size: int, markers: bytes | tuple[bytes, ...], records: str, log: str,
-               beyond: str) -> Extent:
+               beyond: str, content: int | None = None) -> Extent:
     """The byte ranges of ``source`` to read: runs of two or more blocks with fewer than
     MIN_MARKERS_PER_BLOCK record starts (``markers``) left out, less one block of slack on
     each side (a record may run into them); padding at the end is found from the end and not
     scanned.  An InputError when the file before its last log data is mostly garbage.
     ``records``/``log``/``beyond`` name what is missing in the messages ("DataFlash messages",
-    "a DataFlash log", "its header")."""
+    "a DataFlash log", "its header"); ``content``: where the padding at the end begins, when the
+    caller has found it already (a backwards read of 2 GB of it takes seconds)."""
     with open(source, "rb") as fh:
-        content = content_end(fh)[0]
+        if content is None:
+            content = content_end(fh)[0]
         counts = marker_counts(fh, markers, end=content)
     log_like = counts >= MIN_MARKERS_PER_BLOCK
     if not log_like.any():

@@ -194,7 +194,7 @@ def _tlog_extent(source: str, size: int) -> _logs.Extent:
     start, first = first
     top = first >> 40
     markers = tuple((top + d).to_bytes(3, "big") for d in (-1, 0, 1))
-    extent = _logs.log_extent(source, size, markers, RECORDS, "a MAVLink tlog", "its first records")
+    extent = _logs.log_extent(source, size, markers, RECORDS, "a MAVLink tlog", "its first records", content)
     kept = list(extent.kept)
     if extent.padded:  # no padding at all for pymavlink (its reader reports a 'Bad prefix' in it)
         kept[-1] = (kept[-1][0], max(kept[-1][0] + 1, content))
