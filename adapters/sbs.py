@@ -482,7 +482,8 @@ def traces_from_lines(numbered, source: str) -> list:
         d = pd.DataFrame(samples)
         traces.append(Trace(d, source=source, format=FORMAT, aircraft=dict(info.get(key, {"icao24": key})),
                             alt_datum="pressure", quality=list(quality),
-                            meta={"time_basis": "POSIX s (SBS generated date/time, UTC)"}))
+                            meta={"time_basis": "POSIX s (SBS generated date/time, UTC)",
+                                  "adsb": True}))  # velocity apart from position: specmon.crosscheck
     return traces
 
 

@@ -45,7 +45,7 @@ from typing import Any, Callable, Iterable
 import numpy as np
 import pandas as pd
 
-from . import approach, frame, quality
+from . import approach, crosscheck, frame, quality
 from . import signals as S
 from .airspeed import approach_u
 from .approach import Alignment, WindowGate, ground_altitude
@@ -54,13 +54,25 @@ from .runways import Runway, haversine_m
 from .spec import Spec
 from .trace import Datum, Trace
 from .units import FT
-from .verdict import OPEN_END, SATISFIED, UNKNOWN, VIOLATED, Verdict, gap_in_data, unseen_start
+from .verdict import OPEN_END, SATISFIED, UNKNOWN, VIOLATED, Verdict, gap_in_data, gate_in_gap, unseen_start
 
 GEODETIC = (S.TIME, S.LAT, S.LON, S.ALT, S.GROUNDSPEED, S.TRACK, S.VERTICAL_RATE, S.ONGROUND)
 PARALLEL_GATE_S = 60.0  # after establishment: how long another runway's gate is looked for
 RELEAD_EVERY = 8  # samples between re-choosing the closest runway (a median over the approach)
 PSI = "__psi"  # the sample key of ψ when the window ends by distance (heights unknown)
 NOT_AN_APPROACH = "not an approach"  # the run it established on is level or climbing: offline drops it
+WITHDRAWN = "the verdicts shown are withdrawn"  # a descent seen live that the whole run does not confirm
+# The cross-check of a sample (specmon.crosscheck.cross_check, the offline rule) needs the
+# samples after it: its neighbours' prediction the next good one, its replacement value the
+# fit of three good samples on each side; so a sample is judged four cleaned samples late
+# (4 s of 1-Hz ADS-B).  One sample (the spike filter's delay) gives the same outlier flags
+# on the 166 planted outliers of tests/test_crosscheck.py in 161 cases but the same
+# replacement value in only 79; four give 163 and 161 (the rest differ by the window's
+# noise limit).  The rule sees CROSS_CHECK_BEFORE samples before the sample (its running
+# median offset spans 31, its noise limit wants many).
+CROSS_CHECK_AHEAD = crosscheck.REPLACEMENT_NEIGHBOURS + 1
+CROSS_CHECK_BEFORE = 90
+PROFILE_EVERY_S = 1.0  # while verdicts are held for want of a descent: the glide-path rule this often
 MSL = Datum("msl", 0.0, 0.0, "source altitude is MSL")
 
 
@@ -81,6 +93,9 @@ class LiveConfig:
     history_s: float = 180.0  # samples kept before establishment (for the offline report)
     after_s: float = 60.0  # samples kept after h ≤ h_f (touchdown, roll-out: the datum)
     max_samples: int = 20_000  # per aircraft; beyond, the approach is closed (memory bound)
+    # ADS-B: velocity and position come in separate messages; each sample is cross-checked as
+    # offline (specmon.crosscheck), CROSS_CHECK_AHEAD samples late
+    cross_check: bool = False
 
 
 
@@ -173,10 +188,21 @@ class Completed(Event):
     counters: dict[str, int]
     window: "WindowSpan | None" = None  # the samples the lead runway's monitor judged
     not_judged: str = ""  # why the window was not judged (too few samples; then no verdicts)
+    withdrawn: bool = False  # verdicts were shown (a descent so far) but the whole run is no approach
 
     def trace(self, source: str, fmt: str, alt_datum: str) -> Trace:
         return Trace(self.samples.reset_index(drop=True), source=source, format=fmt,
                      aircraft=dict(self.aircraft), alt_datum=alt_datum)
+
+
+@dataclass
+class DescentSeen(Event):
+    """The glide-path rule (:func:`specmon.approach.run_profile`) on the aligned run so far
+    says it descends: from here its verdicts are shown (before, they were held, as a level
+    pass or a climb along the axis is no approach offline)."""
+
+    runway: Runway
+    profile: Any
 
 
 @dataclass
@@ -234,6 +260,7 @@ class Candidate:
     states: dict = field(default_factory=dict)
     window: WindowSpan = field(default_factory=WindowSpan)
     early: list = field(default_factory=list)  # verdict changes held until the window may be judged
+    # and until a descent is seen (AircraftTrack.descent_seen)
     near_abs_y: list = field(default_factory=list)
     last_abs_y: float = math.inf
     last_frame: tuple[float, float, float] = (math.nan, math.nan, math.nan)  # x, y, h
@@ -275,16 +302,26 @@ class AircraftTrack:
     aligned_until: float | None = None
     established_t: float = -math.inf
     first_t: float | None = None  # the first sample processed (the track's start)
+    processed_t: float | None = None  # the last sample processed (cleaned)
+    previous_t: float | None = None  # and the one before it: what the window's first sample follows
+    # the glide-path rule on the aligned run so far says "descent": verdicts are shown from then
+    # on (held before: offline a level pass or a climb along the axis is no approach)
+    descent_seen: bool = False
+    profile_t: float = -math.inf  # when the rule was last applied while verdicts were held
     relead_count: int = 0
     held: dict | None = None  # the latest sample, until the next says whether it is a spike
     before_held: dict | None = None
     # cleaned samples without a climb rate, until the next cleaned one gives it (offline: the
     # derivative of h), and the cleaned sample before them
     unrated: deque = field(default_factory=deque)
+    # ADS-B: the cleaned samples around the ones still to be cross-checked (the last ``ahead``)
+    checking: deque = field(default_factory=deque)
+    ahead: int = 0
     last_clean: dict | None = None
     _gap_cache: tuple | None = None
     counters: dict = field(default_factory=lambda: {"samples": 0, "fed": 0, "duplicate": 0, "backwards": 0,
-                                                    "stale_position": 0, "spike": 0, "gaps": 0})
+                                                    "stale_position": 0, "spike": 0, "gaps": 0,
+                                                    "outlier": 0})
 
     @property
     def runway(self) -> Runway | None:
@@ -433,9 +470,60 @@ class LiveSession:
             if tr.before_held is not None and _spike(tr.before_held, held, sample):
                 tr.counters["spike"] += 1
             else:
-                events.extend(self._cleaned(tr, held))
+                events.extend(self._checked(tr, held))
         tr.before_held = held
         return events
+
+    def _checked(self, tr: AircraftTrack, sample: dict | None) -> list[Event]:
+        """ADS-B: the cleaned samples cross-checked by the offline rule
+        (:func:`specmon.crosscheck.cross_check`) on the samples held around them, each once
+        ``CROSS_CHECK_AHEAD`` samples have followed it (``sample`` None: the end of the data,
+        where the rest are checked on what there is, as offline at a track's end).  An outlier
+        goes on replaced from its neighbours, a stretch that disagrees with the positions
+        unknown, so one bad value decides no verdict live either."""
+        if not self.config.cross_check:
+            return self._cleaned(tr, sample)
+        if sample is not None:
+            far = (tr.phase == "tracking" and self._centre is not None and self.config.runway is None and
+                   float(haversine_m(float(sample[S.LAT]), float(sample[S.LON]), *self._centre))
+                   > approach.MAX_APPROACH_X_M + 10_000)
+            if far and not tr.ahead:  # far from every runway: it cannot establish (cost: 200 aircraft)
+                tr.checking.clear()
+                return self._cleaned(tr, sample)
+            tr.checking.append(sample)
+            tr.ahead += 1
+        events: list[Event] = []
+        while tr.ahead and (tr.ahead > CROSS_CHECK_AHEAD or sample is None):
+            rows = list(tr.checking)
+            k = len(rows) - tr.ahead
+            tr.ahead -= 1
+            events.extend(self._cleaned(tr, self._cross_checked(tr, rows, k)))
+            while len(tr.checking) - tr.ahead > CROSS_CHECK_BEFORE:
+                tr.checking.popleft()
+        return events
+
+    @staticmethod
+    def _cross_checked(tr: AircraftTrack, rows: list[dict], k: int) -> dict:
+        """Row ``k`` of ``rows`` with the values the cross-check gives it."""
+        if len(rows) < 4:
+            return rows[k]
+        data = pd.DataFrame(rows, columns=_columns(rows))
+        for c in (S.TRACK, S.GROUNDSPEED, S.ALT, S.VERTICAL_RATE):
+            if c in data:
+                data[c] = pd.to_numeric(data[c], errors="coerce")
+        if S.ONGROUND in data:
+            data[S.ONGROUND] = data[S.ONGROUND].map(_truthy).astype(float)
+        checked = crosscheck.cross_check(Trace(data, source="live", format="live"))
+        if checked is not None and checked.data is not data:
+            out = dict(rows[k])
+            for c in (S.TRACK, S.GROUNDSPEED, S.ALT, S.VERTICAL_RATE):
+                if c in checked.data:
+                    v = float(checked.data[c].iloc[k])
+                    if not (v == _num(out.get(c)) or (math.isnan(v) and math.isnan(_num(out.get(c))))):
+                        out[c] = v
+                        tr.counters["outlier"] += 1
+            return out
+        return rows[k]
 
     def _cleaned(self, tr: AircraftTrack, sample: dict | None) -> list[Event]:
         """The cleaned samples in order.  One without a climb rate (and without body-frame
@@ -456,12 +544,16 @@ class LiveSession:
             events.extend(self._process(tr, s))
         return events
 
-    def _release(self, tr: AircraftTrack) -> list[Event]:
+    def _release(self, tr: AircraftTrack, end: bool = True) -> list[Event]:
         """The held sample goes on (the last of a track is never a spike, as offline), and the
-        samples waiting for their climb rate with it (the end of the data)."""
+        samples waiting for their climb rate with it (the end of the data).  The samples
+        waiting for their cross-check go on only at an ``end``: a silence longer than the
+        cross-check's neighbours reach (offline, samples across a shorter one are neighbours)."""
         held, tr.held = tr.held, None
         tr.before_held = held if held is not None else tr.before_held
-        events = self._cleaned(tr, held) if held is not None else []
+        events = self._checked(tr, held) if held is not None else []
+        if tr.ahead and end:
+            events += self._checked(tr, None)
         return events + self._cleaned(tr, None)
 
     def _process(self, tr: AircraftTrack, sample: dict) -> list[Event]:
@@ -469,6 +561,7 @@ class LiveSession:
         t = float(sample[S.TIME])
         if tr.first_t is None:
             tr.first_t = t
+        tr.previous_t, tr.processed_t = tr.processed_t, t
         if tr.phase == "tracking":
             if tr.aligned_until is not None:
                 if self._aligned_any(sample):
@@ -533,9 +626,6 @@ class LiveSession:
             return None
         found.sort(key=lambda f: f[0])
         tr.candidates = [self._candidate(rw, basis) for _, rw, _, _ in found]
-        if float(sample[S.TIME]) == tr.first_t:  # its first sample already inside the window (offline: open_start)
-            for c, (_, _, x, h) in zip(tr.candidates, found):
-                c.monitor.mark_unseen_start(unseen_start(x, h if basis.heights_known else None))
         tr.lead = tr.candidates[0]
         tr.phase = "established"
         tr.established_t = float(sample[S.TIME])
@@ -638,7 +728,7 @@ class LiveSession:
                 continue
             if gap and (c.pending or c.window.samples):  # offline: only gaps within the window
                 c.pending.append([gap_in_data(t - prev, prev_x), False, False])
-            c.pending.append([fs, False, False])
+            c.pending.append([fs, False, False, tr.previous_t])
             x, h = fs[S.X], fs[S.H]
             if c.alignment.aligned(x, fs[S.Y], h, c.alignment.relative(trk)):
                 c.last_aligned_t = t
@@ -660,6 +750,7 @@ class LiveSession:
             if ended:
                 c.done = True
         events.extend(self._relead(tr, t))
+        events.extend(self._confirm_descent(tr, t))
         lead = tr.lead
         h = lead.last_frame[2]
         if lead.done:
@@ -700,14 +791,49 @@ class LiveSession:
                     if c is tr.lead:
                         events.append(WindowRestarted(tr.key, item[S.TIME], c.runway, item[S.X], item[S.H]))
             else:
+                if not c.window.samples:
+                    self._mark_start(tr, c, item, e[3])
                 c.window.add(item[S.TIME])
                 changes = self._changes(tr, c, c.monitor.update(item))
-                if c.window.samples < approach.MIN_WINDOW_SAMPLES:
-                    c.early.extend(changes)  # a shorter window is not judged (offline neither)
-                else:
-                    events.extend(c.early + changes)
-                    c.early = []
+                c.early.extend(changes)
+                events.extend(self._shown(tr, c))
         del c.pending[:n]
+        return events
+
+    def _mark_start(self, tr: AircraftTrack, c: Candidate, fs: dict, t_prev: float | None) -> None:
+        """The window's first sample: what came before it is unseen when nothing was observed
+        before it (the track starts inside the window) or the gate was passed in a gap longer
+        than the maximum gap (offline: ``Window.open_start``, the same reasons)."""
+        if t_prev is None:
+            c.monitor.mark_unseen_start(unseen_start(fs[S.X], fs[S.H] if c.basis.heights_known else None))
+        elif fs[S.TIME] - t_prev > tr.max_gap(self.config):
+            c.monitor.mark_unseen_start(gate_in_gap(fs[S.TIME] - t_prev))
+
+    @staticmethod
+    def _shown(tr: AircraftTrack, c: Candidate) -> list[Event]:
+        """The verdict changes held for ``c`` that may now be shown: its window is long enough
+        to be judged (offline: ``window_too_short``) and a descent has been seen."""
+        if c.window.samples < approach.MIN_WINDOW_SAMPLES or not tr.descent_seen:
+            return []
+        shown, c.early = c.early, []
+        return shown
+
+    def _confirm_descent(self, tr: AircraftTrack, t: float) -> list[Event]:
+        """While verdicts are held: the glide-path rule on the aligned run so far, once per
+        ``PROFILE_EVERY_S``; a descent releases them (the rule and the run are offline's:
+        :meth:`_profile`; the end of the approach applies it again to the whole run)."""
+        if tr.descent_seen or tr.lead is None or t - tr.profile_t < PROFILE_EVERY_S:
+            return []
+        tr.profile_t = t
+        profile = self._profile(tr, tr.all_samples())
+        if profile is None or not profile.is_approach:
+            return []
+        tr.descent_seen = True
+        events: list[Event] = [DescentSeen(tr.key, t, tr.lead.runway, profile)]
+        events.extend(self._shown(tr, tr.lead))
+        for c in tr.candidates:
+            if c is not tr.lead:
+                self._shown(tr, c)  # the other runways' verdicts are shown if one of them leads
         return events
 
     @staticmethod
@@ -730,6 +856,9 @@ class LiveSession:
         tr.lead = best
         x, _, h = best.last_frame
         events: list[Event] = [Established(tr.key, t, best.runway, x, h, best.basis)]
+        if not tr.descent_seen or best.window.samples < approach.MIN_WINDOW_SAMPLES:
+            return events  # its verdicts are still held
+        best.early = []
         for sid, (st, lo, hi) in best.states.items():
             if st != UNKNOWN:  # what is already decided on the runway now judged
                 events.append(VerdictChange(tr.key, t, sid, self._name(sid), UNKNOWN, st, x, h, math.nan, lo, hi))
@@ -791,8 +920,10 @@ class LiveSession:
         for key in list(self.tracks):
             tr = self.tracks[key]
             silence = now - tr.last_t
-            if tr.held is not None and silence > min(tr.max_gap(self.config), self.config.vanish_after_s):
-                events.extend(self._release(tr))  # a long silence follows it: judge it now
+            if (tr.held is not None or tr.ahead) and silence > min(tr.max_gap(self.config),
+                                                                   self.config.vanish_after_s):
+                # a long silence follows it: judge it now
+                events.extend(self._release(tr, end=silence > crosscheck.NEIGHBOUR_MAX_S))
             if tr.phase in ("established", "decided"):
                 if silence > self.config.vanish_after_s:
                     events.append(self._complete(tr, "vanished", open_end=tr.phase == "established"))
@@ -852,15 +983,17 @@ class LiveSession:
         elif profile is not None and not profile.is_approach:
             # the offline rule on the run it established on: level or climbing along the axis
             not_judged, verdicts = f"{NOT_AN_APPROACH}: {profile.describe()}", []
+        withdrawn = bool(tr.descent_seen and not_judged.startswith(("it may be", NOT_AN_APPROACH)))
         last_aligned = max((c.last_aligned_t for c in tr.candidates), default=tr.last_t)
         done = Completed(tr.key, tr.last_t, reason, tr.label, dict(tr.aircraft), tr.runway, verdicts,
-                         samples, dict(tr.counters), tr.lead.window if tr.lead else None, not_judged)
+                         samples, dict(tr.counters), tr.lead.window if tr.lead else None, not_judged, withdrawn)
         self.counters["completed"] += 1
         # start over: the aircraft may fly another approach; not before it has left this one
         tr.history = deque()
         tr.approach = []
         tr.phase, tr.candidates, tr.lead = "tracking", [], None
         tr.decided_t, tr.ground_count, tr.stale, tr.gap_marked = None, 0, False, False
+        tr.descent_seen, tr.profile_t = False, -math.inf
         tr.aligned_until = last_aligned if rearm else None
         return done
 

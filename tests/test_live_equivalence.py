@@ -22,7 +22,8 @@ from specmon.adapters import read_tracks
 from specmon.approach import qnh_datum
 from specmon.checker import CheckOptions, check_trace
 from specmon.errors import InputError
-from specmon.live import MSL, NOT_AN_APPROACH, Completed, LiveConfig, LiveSession
+from specmon.live import (MSL, NOT_AN_APPROACH, Completed, DescentSeen, Established, LiveConfig, LiveSession,
+                          VerdictChange, WindowRestarted)
 from specmon.runways import Runway, RunwayDatabase, destination, runway_from_file
 from specmon.spec import load_spec
 from specmon.trace import Datum, Trace
@@ -61,7 +62,34 @@ def live(trace: Trace, cfg: LiveConfig) -> list[Completed]:
         events += session.tick(session.clock)
     events += session.close()
     assert not session.in_progress()
+    assert_shown_verdicts_hold(events)
     return sorted((e for e in events if isinstance(e, Completed)), key=lambda e: e.window.t_start)
+
+
+def assert_shown_verdicts_hold(events: list) -> None:
+    """What the screen says is what the end says: a verdict line is shown only after the
+    glide-path rule saw a descent, and each one shown for the approach's final runway and
+    window is that approach's final status; an approach that ends not judged shows none,
+    unless its end says they are withdrawn (a descent so far that the whole run does not
+    confirm)."""
+    shown: list[VerdictChange] = []
+    descending = False
+    for e in events:
+        if isinstance(e, (Established, WindowRestarted)):  # another runway leads, or the window restarts
+            shown = []
+        if isinstance(e, DescentSeen):
+            descending = True
+        if isinstance(e, VerdictChange):
+            assert descending, e
+            shown.append(e)
+        if isinstance(e, Completed):
+            final = {v.id: v.status for v in e.verdicts}
+            if e.not_judged:
+                assert not shown or e.withdrawn, (e.not_judged, shown)
+            else:
+                for v in shown:
+                    assert final[v.spec_id] == v.new, (v.spec_id, v.new, final)
+            shown, descending = [], False
 
 
 def assert_equal(trace: Trace, opts: CheckOptions, cfg: LiveConfig) -> list:
@@ -129,7 +157,9 @@ def test_every_real_adsb_flight(path):
     (trace,) = read_tracks(path)
     qnh = 1020.0 if "JL516" in path else QNH
     opts = CheckOptions(spec=PAPER, vso_mps=VSO, qnh_hpa=qnh)
-    judged = assert_equal(trace, opts, adsb_config(destination_airports(trace, opts), datum=qnh_datum(qnh)))
+    assert trace.meta.get("adsb")  # cross-checked offline, and live (LiveConfig.cross_check)
+    judged = assert_equal(trace, opts, adsb_config(destination_airports(trace, opts), datum=qnh_datum(qnh),
+                                                   cross_check=True))
     if "WZZ1305" not in path:  # its track ends 4.5 km out: a window of one sample, on both sides
         assert judged
 
@@ -282,3 +312,123 @@ def test_unknown_heights_gate_and_end_by_distance_on_both_sides():
     assert judged[0].window.gate.startswith("x ≤ ")
     phi5 = next(v for v in judged[0].verdicts if v.id == "phi5")
     assert phi5.status == "unknown" and "height above the threshold unknown" in phi5.reason
+
+
+# --- what live shows before the end: a level pass, planted outliers, a gate in a gap ------------
+def _events(trace: Trace, cfg: LiveConfig, watch=None) -> list:
+    session = LiveSession(cfg)
+    events = []
+    for row in trace.data.to_dict("records"):
+        events += session.add("k", row, trace.aircraft)
+        events += session.tick(session.clock)
+        if watch is not None:
+            watch(session)
+    return events + session.close()
+
+
+def test_a_level_pass_shows_no_verdict_line_and_a_real_approach_does_after_its_descent(tmp_path):
+    """VLG8018's approach to Orly 06 flown level at 1100 ft (inside the gate, no datum) is
+    established live, but no verdict line is shown while it lasts (the status says they are
+    held) and its end says "not an approach", as offline.  The real VLG8018 shows the descent
+    once the glide-path rule sees it, then its verdict lines, each its final status."""
+    from test_detection_real import _level
+
+    from specmon.aircraft import profile
+    from specmon.report.live_terminal import HELD, describe_event, status_text
+
+    values = PAPER.values()
+    values["V_so"] = profile("A320").vso_mps
+    cfg = LiveConfig(spec=PAPER, values=values, runways=DB.airport("LFPO"), cross_check=True)
+    (level,) = read_tracks(_level(tmp_path, 1100.0))
+    statuses = []
+    events = _events(level, cfg, watch=lambda s: statuses.append(status_text(s)) if s.in_progress() else None)
+    assert any(isinstance(e, Established) for e in events)
+    assert not [e for e in events if isinstance(e, (VerdictChange, DescentSeen))]
+    assert statuses and all(HELD in s for s in statuses)
+    (done,) = [e for e in events if isinstance(e, Completed)]
+    assert done.not_judged.startswith(NOT_AN_APPROACH) and not done.withdrawn
+    assert "not judged: not an approach" in describe_event(done, "VLG8018")
+
+    (real,) = read_tracks(OPENSKY / "VLG8018_20211007.csv")
+    events = _events(real, replace(cfg, datum=qnh_datum(QNH)))
+    kinds = [type(e).__name__ for e in events]
+    assert "DescentSeen" in kinds and "VerdictChange" in kinds
+    assert kinds.index("Established") < kinds.index("DescentSeen") < kinds.index("VerdictChange")
+    seen = next(e for e in events if isinstance(e, DescentSeen))
+    assert seen.profile.is_approach and "descent" in describe_event(seen, "VLG8018")
+    assert_shown_verdicts_hold(events)
+
+
+# planted outliers: issue 13's property test (tests/test_crosscheck.py), fed live as well
+PLANTED_FLIGHTS = ["AFR33GX", "EJU186H", "KBD216", "VLG8018"]
+
+
+@pytest.mark.parametrize("name", PLANTED_FLIGHTS)
+def test_a_planted_outlier_flips_no_live_verdict(name):
+    """One value that its neighbours and the positions contradict (track 15–60°, ground speed
+    10–30 kt, vertical rate, altitude), planted in a real flight's window: live cross-checks it
+    as offline, so the verdicts shown and the final ones are those of the flight without it
+    (status), and equal to offline's (status, reason; robustness within 0.1)."""
+    from test_crosscheck import PLANTS, _contradictable, _planted
+
+    (trace,) = read_tracks(OPENSKY / f"{name}_20211007.csv")
+    opts = CheckOptions(spec=PAPER, vso_mps=VSO, qnh_hpa=QNH)
+    cfg = adsb_config(destination_airports(trace, opts), cross_check=True)
+    base = check_trace(trace, opts)
+    rng = np.random.default_rng(sum(map(ord, name)))
+    planted = 0
+    for a in base.approaches:
+        want = [v.status for v in a.verdicts]
+        for signal, (lo, hi) in PLANTS.items():
+            lines = _contradictable(trace, a.trace.data, signal)
+            line = int(rng.choice(lines))
+            delta = float(rng.uniform(lo, hi) * rng.choice([-1.0, 1.0]))
+            bad = _planted(trace, line, signal, delta)
+            off = next(x for x in check_trace(bad, opts).approaches if x.window.t_start == a.window.t_start)
+            events = _events(bad, cfg)
+            assert_shown_verdicts_hold(events)
+            done = next(e for e in events if isinstance(e, Completed) and e.window.t_start == a.window.t_start)
+            assert [v.status for v in done.verdicts] == [v.status for v in off.verdicts] == want, (signal, line)
+            for v_on, v_off in zip(done.verdicts, off.verdicts):
+                assert v_on.reason == v_off.reason
+                if v_off.robustness is not None and math.isfinite(v_off.robustness):
+                    assert v_on.robustness == pytest.approx(v_off.robustness, abs=0.1), (signal, v_on.id)
+            assert done.counters["outlier"] >= 1, (signal, line)
+            planted += 1
+    assert planted >= 4
+
+
+def test_without_the_cross_check_one_bad_track_value_flips_phi2_live():
+    """The control (issue 13's case, live): VLG8018 with one track value 30° off the positions'
+    direction.  The live session without the cross-check is decided by it (Φ2 violated); with
+    it, Φ2 stays satisfied, as offline."""
+    from test_crosscheck import _planted
+
+    from specmon.aircraft import profile
+
+    (trace,) = read_tracks(OPENSKY / "VLG8018_20211007.csv")
+    vso = profile("A320").vso_mps
+    opts = CheckOptions(spec=PAPER, vso_mps=vso, qnh_hpa=QNH)
+    a = check_trace(trace, opts).approaches[0]
+    assert {v.status for v in a.verdicts} == {"satisfied"}
+    mid = int(a.trace.data[S.LINE].iloc[len(a.trace.data) // 2])
+    bad = _planted(trace, mid, S.TRACK, 30.0)
+    cfg = adsb_config(destination_airports(trace, opts))
+    cfg.values["V_so"] = vso
+    phi2 = {}
+    for check in (False, True):
+        done = next(e for e in _events(bad, replace(cfg, cross_check=check)) if isinstance(e, Completed))
+        phi2[check] = next(v.status for v in done.verdicts if v.id == "phi2")
+    assert phi2 == {False: "violated", True: "satisfied"}
+    assert next(v.status for v in check_trace(bad, opts).approaches[0].verdicts if v.id == "phi2") == "satisfied"
+
+
+def test_a_gate_passed_in_a_gap_is_an_unseen_start_live_as_offline():
+    """The data stop before the gate and resume inside the window: offline the window's start
+    is unseen ("gap of … before the window's first sample, where the gate was passed"), live
+    the same (before, live judged it)."""
+    rw = DB.get("LFPG/26L")
+    trace = approach(rw, gaps=[(5200.0, 6200.0)])
+    judged = _judge_generated(trace, [rw])
+    phi = judged[0].verdicts[0]
+    assert phi.status == "unknown" and "where the gate was passed" in phi.reason

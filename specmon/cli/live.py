@@ -126,7 +126,8 @@ def live_config(args, opts, alt_datum: str):
             raise InputError(f"airport {args.airport!r} is not in the runway database", "--airport")
     return LiveConfig(spec=spec, values=values, unavailable=unavailable, runway=opts.runway, runways=runways,
                       datum=datum, gate_height_m=opts.gate_height_m, from_x_m=opts.from_x, wind=opts.wind,
-                      max_gap_s=opts.max_gap_s, stale_after_s=args.stale_after, vanish_after_s=args.vanish_after)
+                      max_gap_s=opts.max_gap_s, stale_after_s=args.stale_after, vanish_after_s=args.vanish_after,
+                      cross_check=alt_datum == "pressure")  # ADS-B (SBS): cross-checked as offline
 
 
 def recordings_dir(given: str | None = None) -> Path:

@@ -11,7 +11,8 @@ from __future__ import annotations
 import math
 import time
 
-from ..live import Completed, Established, LiveSession, Resumed, Stale, VerdictChange, WindowRestarted, summarise
+from ..live import (WITHDRAWN, Completed, DescentSeen, Established, LiveSession, Resumed, Stale, VerdictChange,
+                    WindowRestarted, summarise)
 from ..verdict import SATISFIED, VIOLATED
 from .common import display_id
 
@@ -26,6 +27,8 @@ def describe_event(e, label: str) -> str | None:
     if isinstance(e, Established):
         heights = f"; {e.heights}" if e.heights else ""
         return f"{stamp} {label}: established on {e.runway.name} at x={e.x:.0f} m, h={e.h:.0f} m{heights}"
+    if isinstance(e, DescentSeen):
+        return f"{stamp} {label}: descending to {e.runway.name} ({e.profile.describe()}): verdicts from here"
     if isinstance(e, WindowRestarted):
         return (f"{stamp} {label}: back out of the gate at x={e.x:.0f} m, h={e.h:.0f} m: the window on "
                 f"{e.runway.name} starts again (as offline)")
@@ -38,8 +41,12 @@ def describe_event(e, label: str) -> str | None:
     if isinstance(e, Completed):
         rw = e.runway.name if e.runway else "?"
         extra = f"; not judged: {e.not_judged}" if e.not_judged else ""
+        extra += f"; {WITHDRAWN}" if e.withdrawn else ""
         return f"{stamp} {label}: approach to {rw} ended ({e.reason}){extra}"
     return None
+
+
+HELD = "held: no descent seen yet"  # the status of an aligned run whose verdicts are not yet shown
 
 
 def _n(v) -> str:
@@ -51,8 +58,9 @@ def status_text(session: LiveSession, source_status: str = "") -> str:
     for tr in session.in_progress():
         x, _, h = tr.last_frame
         stale = " STALE" if tr.stale else ""
+        verdicts = summarise(tr.states) if tr.descent_seen else HELD
         parts.append(f"{tr.label} {tr.runway.name if tr.runway else '?'} x={x:.0f} h={h:.0f} "
-                     f"{summarise(tr.states)}{stale}")
+                     f"{verdicts}{stale}")
     text = "; ".join(parts) if parts else f"waiting: {len(session.tracks)} aircraft heard, none established"
     return f"{time.strftime('%H:%M:%S')} {text}" + (f" | {source_status}" if source_status else "")
 
@@ -66,7 +74,8 @@ def status_table(session: LiveSession, source_status: str = ""):
     style = {SATISFIED: "green", VIOLATED: "bold red"}
     for tr in session.in_progress():
         x, _, h = tr.last_frame
-        marks = " ".join(f"[{style.get(st[0], 'yellow')}]{display_id(sid)}[/]" for sid, st in tr.states.items())
+        marks = (" ".join(f"[{style.get(st[0], 'yellow')}]{display_id(sid)}[/]" for sid, st in tr.states.items())
+                 if tr.descent_seen else HELD)
         table.add_row(tr.label, tr.runway.name if tr.runway else "?", f"{x:.0f}", f"{h:.0f}", marks,
                       "[red]stale[/]" if tr.stale else "ok")
     table.caption = (f"{len(session.tracks)} aircraft heard · {session.counters['completed']} approaches done"
