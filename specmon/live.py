@@ -72,7 +72,13 @@ WITHDRAWN = "the verdicts shown are withdrawn"  # a descent seen live that the w
 # median offset spans 31, its noise limit wants many).
 CROSS_CHECK_AHEAD = crosscheck.REPLACEMENT_NEIGHBOURS + 1
 CROSS_CHECK_BEFORE = 90
-PROFILE_EVERY_S = 1.0  # while verdicts are held for want of a descent: the glide-path rule this often
+PROFILE_EVERY_S = 1.0
+# The maximum gap (specmon.quality.max_gap, three median sampling periods) is taken on the
+# periods between cleaned samples (repeated positions and spikes left out), as offline.  Offline
+# the median is over the approach (from its first aligned sample to 60 samples after its last);
+# live it is over the last GAP_PERIODS_SEEN periods up to the sample judged, as the rest is not
+# yet seen: equal where the rate is steady over both, not where it changes during the approach.
+GAP_PERIODS_SEEN = 64  # while verdicts are held for want of a descent: the glide-path rule this often
 MSL = Datum("msl", 0.0, 0.0, "source altitude is MSL")
 
 
@@ -292,7 +298,7 @@ class AircraftTrack:
     last_t: float = -math.inf  # last sample kept (any)
     last_fed_t: float | None = None  # last sample fed to the monitor
     prev_latlon: tuple[float, float] | None = None
-    dts: deque = field(default_factory=lambda: deque(maxlen=64))
+    dts: deque = field(default_factory=lambda: deque(maxlen=GAP_PERIODS_SEEN))  # cleaned samples' periods
     stale: bool = False
     gap_marked: bool = False
     decided_t: float | None = None
@@ -347,7 +353,8 @@ class AircraftTrack:
         return pd.DataFrame(rows, columns=_columns(rows))
 
     def max_gap(self, config: LiveConfig) -> float:
-        """The offline default (:func:`specmon.quality.max_gap`) on the periods seen so far."""
+        """The offline default (:func:`specmon.quality.max_gap`) on the periods seen so far
+        (see ``GAP_PERIODS_SEEN``)."""
         if config.max_gap_s is not None:
             return config.max_gap_s
         n = len(self.dts)
@@ -445,8 +452,6 @@ class LiveSession:
         if backwards or duplicate:
             tr.counters["backwards" if backwards else "duplicate"] += 1
             return events
-        if math.isfinite(tr.last_t):
-            tr.dts.append(t - tr.last_t)
         tr.last_t = t
         lat, lon = _num(sample.get(S.LAT)), _num(sample.get(S.LON))
         previous, tr.prev_latlon = tr.prev_latlon, (lat, lon)
@@ -562,6 +567,8 @@ class LiveSession:
         if tr.first_t is None:
             tr.first_t = t
         tr.previous_t, tr.processed_t = tr.processed_t, t
+        if tr.previous_t is not None:  # the periods of the cleaned samples, as offline's max gap
+            tr.dts.append(t - tr.previous_t)
         if tr.phase == "tracking":
             if tr.aligned_until is not None:
                 if self._aligned_any(sample):

@@ -432,3 +432,16 @@ def test_a_gate_passed_in_a_gap_is_an_unseen_start_live_as_offline():
     judged = _judge_generated(trace, [rw])
     phi = judged[0].verdicts[0]
     assert phi.status == "unknown" and "where the gate was passed" in phi.reason
+
+
+def test_the_maximum_gap_comes_from_the_cleaned_samples_live_as_offline():
+    """OpenSky repeats a position until a new one comes: a stale row between every two samples.
+    Offline the maximum gap is three periods of the cleaned samples (1 s: 3 s), so two lost
+    samples (a 3-s interval) are no gap; live took the periods of the raw rows (0.5 s: 1.5 s) and
+    marked it one.  Both now take the cleaned samples' periods; equal verdicts, no gap."""
+    rw = DB.get("LFPG/26L")
+    n = int((9000.0 + 800.0) / (1.3 * VSO - 2.0)) + 1
+    trace = approach(rw, stale=set(range(n)), gaps=[(3000.0, 3150.0)])  # two samples lost: 3 s
+    judged = _judge_generated(trace, [rw])
+    assert all("gap" not in (v.reason or "") for v in judged[0].verdicts)
+    assert {v.status for v in judged[0].verdicts} == {"satisfied"}
