@@ -370,16 +370,28 @@ def cross_check(trace: Trace) -> Trace:
     t = d[S.TIME].to_numpy(float)
     if np.any(np.diff(t) <= 0):  # cleaning orders time first; without it, nothing to say here
         return trace
-    lat, lon = d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float)
     lines = d[S.LINE].to_numpy() if S.LINE in present else np.arange(len(d)) + 1
-    airborne = ~(_flag(d, present) > 0.5)
+    cols = {c: d[c].to_numpy(float, na_value=np.nan).copy() for c in (r.signal for r in RULES) if c in present}
+    changed, found = check_columns(t, d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float),
+                                   ~(_flag(d, present) > 0.5), cols, lines)
+    if not changed:  # nothing found: the trace as it was
+        return trace
+    data = d.copy()
+    for c in changed:
+        data[c] = cols[c]
+    return trace.with_(data=data, quality=list(trace.quality) + found)
+
+
+def check_columns(t: np.ndarray, lat: np.ndarray, lon: np.ndarray, airborne: np.ndarray,
+                  cols: dict[str, np.ndarray], lines: np.ndarray) -> tuple[set[str], list[Finding]]:
+    """The rule on arrays (times increasing): ``cols`` (signal -> values, SI) corrected in
+    place; returns the signals changed and the findings.  :func:`cross_check` calls it on a
+    Trace, the live session on the samples it holds around the one it judges."""
     period = float(np.median(np.diff(t)))
     span = max(BASELINE_S, period)
     pos_speed, pos_dir = position_velocity(t, lat, lon, span)
     moving = airborne & (pos_speed > MOVING_MPS)
-
-    findings = list(trace.quality)
-    cols = {c: d[c].to_numpy(float, na_value=np.nan).copy() for c in (r.signal for r in RULES) if c in present}
+    findings: list[Finding] = []
     changed: set[str] = set()
     for rule in RULES:
         if rule.signal not in cols:
@@ -407,12 +419,7 @@ def cross_check(trace: Trace) -> Trace:
             if stretches:
                 changed.add(rule.signal)
                 findings.extend(stretches)
-    if not changed:  # nothing found: the trace as it was
-        return trace
-    data = d.copy()
-    for c in changed:
-        data[c] = cols[c]
-    return trace.with_(data=data, quality=findings)
+    return changed, findings
 
 
 def _close_neighbours(t: np.ndarray, finite: np.ndarray, limit: float) -> np.ndarray:

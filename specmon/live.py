@@ -72,6 +72,11 @@ WITHDRAWN = "the verdicts shown are withdrawn"  # a descent seen live that the w
 # median offset spans 31, its noise limit wants many).
 CROSS_CHECK_AHEAD = crosscheck.REPLACEMENT_NEIGHBOURS + 1
 CROSS_CHECK_BEFORE = 90
+# The rule costs ~3 ms a call on ~95 samples (numpy overheads; measured on this 2-core machine
+# under load): it runs once per CROSS_CHECK_BATCH samples, each then judged with four to seven
+# samples after it (4-7 s of 1-Hz ADS-B late); VLG8018 live: 0.97 ms per sample, 0.36 without
+CROSS_CHECK_BATCH = 4
+CROSS_CHECKED = tuple(rule.signal for rule in crosscheck.RULES)
 PROFILE_EVERY_S = 1.0
 # The maximum gap (specmon.quality.max_gap, three median sampling periods) is taken on the
 # periods between cleaned samples (repeated positions and spikes left out), as offline.  Offline
@@ -498,37 +503,44 @@ class LiveSession:
             tr.checking.append(sample)
             tr.ahead += 1
         events: list[Event] = []
-        while tr.ahead and (tr.ahead > CROSS_CHECK_AHEAD or sample is None):
+        if tr.ahead and (tr.ahead >= CROSS_CHECK_AHEAD + CROSS_CHECK_BATCH - 1 or sample is None):
             rows = list(tr.checking)
+            ready = tr.ahead - CROSS_CHECK_AHEAD + 1 if sample is not None else tr.ahead
             k = len(rows) - tr.ahead
-            tr.ahead -= 1
-            events.extend(self._cleaned(tr, self._cross_checked(tr, rows, k)))
+            tr.ahead -= ready
+            for s in self._cross_checked(tr, rows, range(k, k + ready)):
+                events.extend(self._cleaned(tr, s))
             while len(tr.checking) - tr.ahead > CROSS_CHECK_BEFORE:
                 tr.checking.popleft()
         return events
 
     @staticmethod
-    def _cross_checked(tr: AircraftTrack, rows: list[dict], k: int) -> dict:
-        """Row ``k`` of ``rows`` with the values the cross-check gives it."""
+    def _cross_checked(tr: AircraftTrack, rows: list[dict], ks: range) -> list[dict]:
+        """Rows ``ks`` of ``rows`` with the values the cross-check gives them (the rule on the
+        rows' arrays, :func:`specmon.crosscheck.check_columns`, as offline on the track's)."""
         if len(rows) < 4:
-            return rows[k]
-        data = pd.DataFrame(rows, columns=_columns(rows))
-        for c in (S.TRACK, S.GROUNDSPEED, S.ALT, S.VERTICAL_RATE):
-            if c in data:
-                data[c] = pd.to_numeric(data[c], errors="coerce")
-        if S.ONGROUND in data:
-            data[S.ONGROUND] = data[S.ONGROUND].map(_truthy).astype(float)
-        checked = crosscheck.cross_check(Trace(data, source="live", format="live"))
-        if checked is not None and checked.data is not data:
-            out = dict(rows[k])
-            for c in (S.TRACK, S.GROUNDSPEED, S.ALT, S.VERTICAL_RATE):
-                if c in checked.data:
-                    v = float(checked.data[c].iloc[k])
-                    if not (v == _num(out.get(c)) or (math.isnan(v) and math.isnan(_num(out.get(c))))):
-                        out[c] = v
-                        tr.counters["outlier"] += 1
-            return out
-        return rows[k]
+            return [rows[k] for k in ks]
+        def column(name: str) -> np.ndarray:
+            return np.array([_num(r.get(name)) for r in rows])
+
+        present = [c for c in CROSS_CHECKED if any(c in r for r in (rows[0], rows[ks[0]], rows[-1]))]
+        cols = {c: column(c) for c in present}
+        airborne = np.array([not _truthy(r.get(S.ONGROUND)) for r in rows])
+        changed, _ = crosscheck.check_columns(column(S.TIME), column(S.LAT), column(S.LON), airborne, cols,
+                                              np.arange(len(rows)) + 1)
+        if not changed:
+            return [rows[k] for k in ks]
+        out = []
+        for k in ks:
+            row = rows[k]
+            for c in changed:
+                v, was = float(cols[c][k]), _num(row.get(c))
+                if not (v == was or (math.isnan(v) and math.isnan(was))):
+                    row = dict(row) if row is rows[k] else row
+                    row[c] = v
+                    tr.counters["outlier"] += 1
+            out.append(row)
+        return out
 
     def _cleaned(self, tr: AircraftTrack, sample: dict | None) -> list[Event]:
         """The cleaned samples in order.  One without a climb rate (and without body-frame
