@@ -468,6 +468,7 @@ class LiveSession:
                 tr.history.popleft()
         else:
             tr.approach.append(sample)
+        events.extend(self._overdue(tr, t))
         if stale_pos:
             tr.counters["stale_position"] += 1
             return events
@@ -512,6 +513,20 @@ class LiveSession:
                 events.extend(self._cleaned(tr, s))
             while len(tr.checking) - tr.ahead > CROSS_CHECK_BEFORE:
                 tr.checking.popleft()
+        return events
+
+    def _overdue(self, tr: AircraftTrack, now: float) -> list[Event]:
+        """Samples waiting for their cross-check longer than its neighbours reach
+        (``crosscheck.NEIGHBOUR_MAX_S``: offline, samples further away say nothing of them; a
+        feed that goes on without new positions) go on, checked on what there is."""
+        events: list[Event] = []
+        if tr.held is not None and now - float(tr.held[S.TIME]) > crosscheck.NEIGHBOUR_MAX_S:
+            # the same for the fix held for the spike filter (offline takes the next fix however
+            # late; live it is not held for ever: they differ only for a spike followed by 15 s
+            # without a position, e.g. OpenSky repeating the last one)
+            events.extend(self._release(tr, end=False))
+        if tr.ahead and now - float(tr.checking[-tr.ahead][S.TIME]) > crosscheck.NEIGHBOUR_MAX_S:
+            events.extend(self._checked(tr, None))
         return events
 
     @staticmethod
@@ -943,6 +958,7 @@ class LiveSession:
                                                                    self.config.vanish_after_s):
                 # a long silence follows it: judge it now
                 events.extend(self._release(tr, end=silence > crosscheck.NEIGHBOUR_MAX_S))
+            events.extend(self._overdue(tr, now))
             if tr.phase in ("established", "decided"):
                 if silence > self.config.vanish_after_s:
                     events.append(self._complete(tr, "vanished", open_end=tr.phase == "established"))

@@ -162,6 +162,11 @@ def test_every_real_adsb_flight(path):
                                                    cross_check=True))
     if "WZZ1305" not in path:  # its track ends 4.5 km out: a window of one sample, on both sides
         assert judged
+    else:  # in the same words (live waited for positions that never came: OpenSky repeats the last)
+        (skipped,) = offline(trace, opts)[1]
+        (done,) = live(trace, adsb_config(destination_airports(trace, opts), datum=qnh_datum(qnh),
+                                          cross_check=True))
+        assert done.not_judged and skipped.endswith(done.not_judged)
 
 
 @pytest.mark.parametrize("path", [MAVLINK / "f3a_landing.tlog", MAVLINK / "f3a_landing.bin",
