@@ -39,7 +39,12 @@ fleet); until then Φ5 and Φ stay undecided and the window is gated by distance
 established line says so.
 
 Each verdict is printed when it is decided (which specification, when, x and h, by how
-much). A silence longer than the maximum gap is shown at once; it makes the verdicts
+much), once the aircraft is seen descending on a glide path: until then they are held (a
+level pass or a climb along the runway's axis is no approach, as offline), and an end that
+finds no approach after all says the verdicts shown are withdrawn. SBS-1 samples are
+cross-checked as `specmon check` cross-checks ADS-B (a track or speed value that its
+neighbours and the positions contradict is replaced, never a verdict): each is judged four
+to seven samples late. A silence longer than the maximum gap is shown at once; it makes the verdicts
 unknown where the samples' own times show a gap, never satisfied. At the end of each
 approach the offline checker's report of the recording is printed (`specmon check` of the
 recording gives the same); --json/--html/--junit write them all at the end, --out-dir one
