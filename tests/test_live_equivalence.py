@@ -450,3 +450,36 @@ def test_the_maximum_gap_comes_from_the_cleaned_samples_live_as_offline():
     judged = _judge_generated(trace, [rw])
     assert all("gap" not in (v.reason or "") for v in judged[0].verdicts)
     assert {v.status for v in judged[0].verdicts} == {"satisfied"}
+
+
+def test_a_descent_that_levels_off_along_the_axis_has_its_shown_verdicts_withdrawn():
+    """Down a 3° path through the gate for 20 s, then level at 740 ft along the axis past the
+    threshold: offline no approach (over its final 30 s before the lowest point it is level).
+    Live the descent is seen at first, so a verdict (Φ1, too fast) is shown; the end applies
+    the rule to the whole run, finds no approach, and says the verdicts shown are withdrawn."""
+    from specmon.errors import NoApproachError
+    from specmon.live import WITHDRAWN
+    from specmon.report.live_terminal import describe_event
+
+    rw = DB.get("LFPG/26L")
+    u, rows = 100.0, []
+    for i in range(int(9800 / u)):
+        x = 9000.0 - u * i
+        h = (max(x, 4000.0) + 300.0) * math.tan(math.radians(3.0))
+        lat, lon = destination(rw.lat, rw.lon, (rw.heading_deg + 180.0) % 360.0, x)
+        rows.append({S.TIME: 1.7e9 + i, S.LAT: lat, S.LON: lon, S.ALT: rw.elevation_m + h, S.GROUNDSPEED: u,
+                     S.TRACK: rw.heading_deg, S.VERTICAL_RATE: -u * math.tan(math.radians(3.0)) if x > 4000 else 0.0,
+                     S.ONGROUND: False})
+    trace = Trace(pd.DataFrame(rows), source="generated", format="generated", aircraft={"callsign": "GEN"},
+                  alt_datum="msl")
+    with pytest.raises(NoApproachError, match="level flight"):
+        check_trace(trace, CheckOptions(spec=PAPER, vso_mps=VSO, runway=rw))
+    values = PAPER.values()
+    values["V_so"] = VSO
+    events = _events(trace, LiveConfig(spec=PAPER, values=values, runway=rw, datum=MSL))
+    kinds = [type(e).__name__ for e in events]
+    assert kinds.index("DescentSeen") < kinds.index("VerdictChange")
+    (done,) = [e for e in events if isinstance(e, Completed)]
+    assert done.not_judged.startswith(NOT_AN_APPROACH) and done.withdrawn and not done.verdicts
+    assert describe_event(done, "GEN").endswith(WITHDRAWN)
+    assert_shown_verdicts_hold(events)
