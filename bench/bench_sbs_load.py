@@ -108,6 +108,7 @@ def main() -> int:
     ap.add_argument("--aircraft", type=int, default=200)
     ap.add_argument("--minutes", type=float, default=15.0)
     ap.add_argument("--no-reports", action="store_true", help="skip the offline report per completed approach")
+    ap.add_argument("--no-cross-check", action="store_true", help="without the ADS-B cross-check (specmon.crosscheck)")
     ap.add_argument("--tracemalloc", action="store_true", help="also trace Python allocations (slower: use for "
                     "the memory figure, not the timing)")
     args = ap.parse_args()
@@ -121,7 +122,8 @@ def main() -> int:
     values = spec.values()
     values["V_so"] = VSO
     cfg = LiveConfig(spec=spec, values=values, runways=RunwayDatabase.bundled().airport("LFPG"),
-                     datum=qnh_datum(QNH), vanish_after_s=60.0)
+                     datum=qnh_datum(QNH), vanish_after_s=60.0,
+                     cross_check=not args.no_cross_check)  # as `specmon live sbs://` runs it
     session = LiveSession(cfg)
     asm = SampleAssembler(forget_after_s=120.0)
     opts = CheckOptions(spec=spec, vso_mps=VSO, qnh_hpa=QNH)
