@@ -19,6 +19,14 @@ prints.  Per aircraft it keeps:
   known, which on a steady descent is at once); so its final answer is the offline
   checker's on the same samples.
 
+What it shows before the end is what offline would judge: an aircraft's verdict changes are held
+until the glide-path rule (:func:`specmon.approach.run_profile`) says the aligned run so far
+descends (a level pass or a climb along a runway's axis is no approach offline), and the end
+applies the rule to the whole run, withdrawing what was shown if the run proves no approach.
+ADS-B samples (``LiveConfig.cross_check``) are cross-checked by the offline rule
+(:func:`specmon.crosscheck.check_columns`) on the samples around them, four to seven samples
+late, so one bad track or speed value decides no verdict live either.
+
 Equal by construction: every rule is the offline one, called on the samples the session
 holds -- the alignment cone, gate and end (:class:`specmon.approach.Alignment`,
 :class:`specmon.approach.WindowGate`), the go-around climb, the datum, the airspeed basis
@@ -77,13 +85,13 @@ CROSS_CHECK_BEFORE = 90
 # samples after it (4-7 s of 1-Hz ADS-B late); VLG8018 live: 0.97 ms per sample, 0.36 without
 CROSS_CHECK_BATCH = 4
 CROSS_CHECKED = tuple(rule.signal for rule in crosscheck.RULES)
-PROFILE_EVERY_S = 1.0
+PROFILE_EVERY_S = 1.0  # while verdicts are held for want of a descent: the glide-path rule this often
 # The maximum gap (specmon.quality.max_gap, three median sampling periods) is taken on the
 # periods between cleaned samples (repeated positions and spikes left out), as offline.  Offline
 # the median is over the approach (from its first aligned sample to 60 samples after its last);
 # live it is over the last GAP_PERIODS_SEEN periods up to the sample judged, as the rest is not
 # yet seen: equal where the rate is steady over both, not where it changes during the approach.
-GAP_PERIODS_SEEN = 64  # while verdicts are held for want of a descent: the glide-path rule this often
+GAP_PERIODS_SEEN = 64
 MSL = Datum("msl", 0.0, 0.0, "source altitude is MSL")
 
 
@@ -867,7 +875,7 @@ class LiveSession:
         events.extend(self._shown(tr, tr.lead))
         for c in tr.candidates:
             if c is not tr.lead:
-                self._shown(tr, c)  # the other runways' verdicts are shown if one of them leads
+                self._shown(tr, c)  # dropped: should one lead later, _relead shows its decided states
         return events
 
     @staticmethod
