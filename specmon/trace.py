@@ -123,12 +123,12 @@ class Trace:
         present = set(d.columns)  # one look at the column index (a pandas membership test costs µs)
 
         def has(*names: str) -> bool:
-            return all(n in present and d[n].notna().any() for n in names)
+            return all(n in present and _any_value(d[n]) for n in names)
 
         offset = datum.offset_m if datum is not None else 0.0
         pos = positions if positions is not None else frame.Positions.of(d[S.LAT], d[S.LON])
         x, y = pos.xy(runway)
-        h = np.asarray(d[S.ALT] + offset, dtype=float) - runway.elevation_m
+        h = (d[S.ALT].to_numpy(dtype=float, na_value=np.nan) + offset) - runway.elevation_m
         out: dict[str, Any] = {S.X: x, S.Y: y, S.H: h}
         basis = "ground"
         if has(S.BODY_U, S.BODY_V, S.BODY_W):
@@ -137,10 +137,13 @@ class Trace:
         else:
             t = d[S.TIME].to_numpy(dtype=float)
             if has(S.GROUNDSPEED, S.TRACK):
-                climb = frame.derivative(t, h)
-                if S.VERTICAL_RATE in present:
+                if S.VERTICAL_RATE in present:  # the reported rate, the altitude's where it has none
                     climb = d[S.VERTICAL_RATE].to_numpy(dtype=float, na_value=np.nan)
-                    climb = np.where(np.isnan(climb), frame.derivative(t, h), climb)
+                    unknown = np.isnan(climb)
+                    if unknown.any():
+                        climb = np.where(unknown, frame.derivative(t, h), climb)
+                else:
+                    climb = frame.derivative(t, h)
                 out[S.U], out[S.V], out[S.W] = frame.ground_velocity(d[S.GROUNDSPEED], d[S.TRACK], climb, runway)
             else:
                 out[S.U] = -frame.derivative(t, x)
@@ -167,12 +170,33 @@ class Trace:
             self.data.to_csv(fh, index=False, float_format="%.17g")
 
 
+def _any_value(column: pd.Series) -> bool:
+    """Whether ``column`` holds a value (not NaN/NA anywhere): numpy's test on a float
+    column (7 µs), pandas' on any other (90 µs)."""
+    values = column.to_numpy()
+    if values.dtype.kind == "f":
+        return not np.isnan(values).all()
+    return bool(column.notna().any())
+
+
+def signal_table(columns: dict[str, Any], index=None) -> pd.DataFrame:
+    """A DataFrame of ``columns`` whose column labels are a plain (object) index: pandas 3
+    makes them an Arrow string index, on which each ``data[name]`` costs about 25 µs against
+    15 µs (measured), and judging a fleet's flight looks up some 55 columns."""
+    out = pd.DataFrame(columns, index=index)
+    out.columns = pd.Index(list(out.columns), dtype=object)
+    return out
+
+
 def with_columns(data: pd.DataFrame, columns: dict[str, Any]) -> pd.DataFrame:
     """``data`` with ``columns`` set as ``data[name] = values`` one by one would (a name
     already there replaced in its place, a new one appended), in one step: a column set
-    into a DataFrame costs a hundred µs or more, a concatenation of the new ones once."""
+    into a DataFrame costs a hundred µs or more, a concatenation of the new ones once.
+    The column labels come out a plain index (see :func:`signal_table`)."""
     if not set(columns).intersection(data.columns):
-        return pd.concat([data, pd.DataFrame(columns, index=data.index)], axis=1)
+        out = pd.concat([data, pd.DataFrame(columns, index=data.index)], axis=1)
+        out.columns = pd.Index(list(out.columns), dtype=object)
+        return out
     data = data.copy()
     for name, values in columns.items():
         data[name] = values
