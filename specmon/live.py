@@ -19,6 +19,14 @@ prints.  Per aircraft it keeps:
   known, which on a steady descent is at once); so its final answer is the offline
   checker's on the same samples.
 
+What it shows before the end is what offline would judge: an aircraft's verdict changes are held
+until the glide-path rule (:func:`specmon.approach.run_profile`) says the aligned run so far
+descends (a level pass or a climb along a runway's axis is no approach offline), and the end
+applies the rule to the whole run, withdrawing what was shown if the run proves no approach.
+ADS-B samples (``LiveConfig.cross_check``) are cross-checked by the offline rule
+(:func:`specmon.crosscheck.check_columns`) on the samples around them, four to seven samples
+late, so one bad track or speed value decides no verdict live either.
+
 Equal by construction: every rule is the offline one, called on the samples the session
 holds -- the alignment cone, gate and end (:class:`specmon.approach.Alignment`,
 :class:`specmon.approach.WindowGate`), the go-around climb, the datum, the airspeed basis
@@ -45,7 +53,7 @@ from typing import Any, Callable, Iterable
 import numpy as np
 import pandas as pd
 
-from . import approach, frame, quality
+from . import approach, crosscheck, frame, quality
 from . import signals as S
 from .airspeed import approach_u
 from .approach import Alignment, WindowGate, ground_altitude
@@ -54,13 +62,36 @@ from .runways import Runway, haversine_m
 from .spec import Spec
 from .trace import Datum, Trace
 from .units import FT
-from .verdict import OPEN_END, SATISFIED, UNKNOWN, VIOLATED, Verdict, gap_in_data, unseen_start
+from .verdict import OPEN_END, SATISFIED, UNKNOWN, VIOLATED, Verdict, gap_in_data, gate_in_gap, unseen_start
 
 GEODETIC = (S.TIME, S.LAT, S.LON, S.ALT, S.GROUNDSPEED, S.TRACK, S.VERTICAL_RATE, S.ONGROUND)
 PARALLEL_GATE_S = 60.0  # after establishment: how long another runway's gate is looked for
 RELEAD_EVERY = 8  # samples between re-choosing the closest runway (a median over the approach)
 PSI = "__psi"  # the sample key of ψ when the window ends by distance (heights unknown)
 NOT_AN_APPROACH = "not an approach"  # the run it established on is level or climbing: offline drops it
+WITHDRAWN = "the verdicts shown are withdrawn"  # a descent seen live that the whole run does not confirm
+# The cross-check of a sample (specmon.crosscheck.cross_check, the offline rule) needs the
+# samples after it: its neighbours' prediction the next good one, its replacement value the
+# fit of three good samples on each side; so a sample is judged four cleaned samples late
+# (4 s of 1-Hz ADS-B).  One sample (the spike filter's delay) gives the same outlier flags
+# on the 166 planted outliers of tests/test_crosscheck.py in 161 cases but the same
+# replacement value in only 79; four give 163 and 161 (the rest differ by the window's
+# noise limit).  The rule sees CROSS_CHECK_BEFORE samples before the sample (its running
+# median offset spans 31, its noise limit wants many).
+CROSS_CHECK_AHEAD = crosscheck.REPLACEMENT_NEIGHBOURS + 1
+CROSS_CHECK_BEFORE = 90
+# The rule costs ~3 ms a call on ~95 samples (numpy overheads; measured on this 2-core machine
+# under load): it runs once per CROSS_CHECK_BATCH samples, each then judged with four to seven
+# samples after it (4-7 s of 1-Hz ADS-B late); VLG8018 live: 0.97 ms per sample, 0.36 without
+CROSS_CHECK_BATCH = 4
+CROSS_CHECKED = tuple(rule.signal for rule in crosscheck.RULES)
+PROFILE_EVERY_S = 1.0  # while verdicts are held for want of a descent: the glide-path rule this often
+# The maximum gap (specmon.quality.max_gap, three median sampling periods) is taken on the
+# periods between cleaned samples (repeated positions and spikes left out), as offline.  Offline
+# the median is over the approach (from its first aligned sample to 60 samples after its last);
+# live it is over the last GAP_PERIODS_SEEN periods up to the sample judged, as the rest is not
+# yet seen: equal where the rate is steady over both, not where it changes during the approach.
+GAP_PERIODS_SEEN = 64
 MSL = Datum("msl", 0.0, 0.0, "source altitude is MSL")
 
 
@@ -81,6 +112,9 @@ class LiveConfig:
     history_s: float = 180.0  # samples kept before establishment (for the offline report)
     after_s: float = 60.0  # samples kept after h ≤ h_f (touchdown, roll-out: the datum)
     max_samples: int = 20_000  # per aircraft; beyond, the approach is closed (memory bound)
+    # ADS-B: velocity and position come in separate messages; each sample is cross-checked as
+    # offline (specmon.crosscheck), CROSS_CHECK_AHEAD samples late
+    cross_check: bool = False
 
 
 
@@ -173,10 +207,21 @@ class Completed(Event):
     counters: dict[str, int]
     window: "WindowSpan | None" = None  # the samples the lead runway's monitor judged
     not_judged: str = ""  # why the window was not judged (too few samples; then no verdicts)
+    withdrawn: bool = False  # verdicts were shown (a descent so far) but the whole run is no approach
 
     def trace(self, source: str, fmt: str, alt_datum: str) -> Trace:
         return Trace(self.samples.reset_index(drop=True), source=source, format=fmt,
                      aircraft=dict(self.aircraft), alt_datum=alt_datum)
+
+
+@dataclass
+class DescentSeen(Event):
+    """The glide-path rule (:func:`specmon.approach.run_profile`) on the aligned run so far
+    says it descends: from here its verdicts are shown (before, they were held, as a level
+    pass or a climb along the axis is no approach offline)."""
+
+    runway: Runway
+    profile: Any
 
 
 @dataclass
@@ -234,6 +279,7 @@ class Candidate:
     states: dict = field(default_factory=dict)
     window: WindowSpan = field(default_factory=WindowSpan)
     early: list = field(default_factory=list)  # verdict changes held until the window may be judged
+    # and until a descent is seen (AircraftTrack.descent_seen)
     near_abs_y: list = field(default_factory=list)
     last_abs_y: float = math.inf
     last_frame: tuple[float, float, float] = (math.nan, math.nan, math.nan)  # x, y, h
@@ -265,7 +311,7 @@ class AircraftTrack:
     last_t: float = -math.inf  # last sample kept (any)
     last_fed_t: float | None = None  # last sample fed to the monitor
     prev_latlon: tuple[float, float] | None = None
-    dts: deque = field(default_factory=lambda: deque(maxlen=64))
+    dts: deque = field(default_factory=lambda: deque(maxlen=GAP_PERIODS_SEEN))  # cleaned samples' periods
     stale: bool = False
     gap_marked: bool = False
     decided_t: float | None = None
@@ -275,16 +321,26 @@ class AircraftTrack:
     aligned_until: float | None = None
     established_t: float = -math.inf
     first_t: float | None = None  # the first sample processed (the track's start)
+    processed_t: float | None = None  # the last sample processed (cleaned)
+    previous_t: float | None = None  # and the one before it: what the window's first sample follows
+    # the glide-path rule on the aligned run so far says "descent": verdicts are shown from then
+    # on (held before: offline a level pass or a climb along the axis is no approach)
+    descent_seen: bool = False
+    profile_t: float = -math.inf  # when the rule was last applied while verdicts were held
     relead_count: int = 0
     held: dict | None = None  # the latest sample, until the next says whether it is a spike
     before_held: dict | None = None
     # cleaned samples without a climb rate, until the next cleaned one gives it (offline: the
     # derivative of h), and the cleaned sample before them
     unrated: deque = field(default_factory=deque)
+    # ADS-B: the cleaned samples around the ones still to be cross-checked (the last ``ahead``)
+    checking: deque = field(default_factory=deque)
+    ahead: int = 0
     last_clean: dict | None = None
     _gap_cache: tuple | None = None
     counters: dict = field(default_factory=lambda: {"samples": 0, "fed": 0, "duplicate": 0, "backwards": 0,
-                                                    "stale_position": 0, "spike": 0, "gaps": 0})
+                                                    "stale_position": 0, "spike": 0, "gaps": 0,
+                                                    "outlier": 0})
 
     @property
     def runway(self) -> Runway | None:
@@ -310,7 +366,8 @@ class AircraftTrack:
         return pd.DataFrame(rows, columns=_columns(rows))
 
     def max_gap(self, config: LiveConfig) -> float:
-        """The offline default (:func:`specmon.quality.max_gap`) on the periods seen so far."""
+        """The offline default (:func:`specmon.quality.max_gap`) on the periods seen so far
+        (see ``GAP_PERIODS_SEEN``)."""
         if config.max_gap_s is not None:
             return config.max_gap_s
         n = len(self.dts)
@@ -408,8 +465,6 @@ class LiveSession:
         if backwards or duplicate:
             tr.counters["backwards" if backwards else "duplicate"] += 1
             return events
-        if math.isfinite(tr.last_t):
-            tr.dts.append(t - tr.last_t)
         tr.last_t = t
         lat, lon = _num(sample.get(S.LAT)), _num(sample.get(S.LON))
         previous, tr.prev_latlon = tr.prev_latlon, (lat, lon)
@@ -421,6 +476,7 @@ class LiveSession:
                 tr.history.popleft()
         else:
             tr.approach.append(sample)
+        events.extend(self._overdue(tr, t))
         if stale_pos:
             tr.counters["stale_position"] += 1
             return events
@@ -433,9 +489,81 @@ class LiveSession:
             if tr.before_held is not None and _spike(tr.before_held, held, sample):
                 tr.counters["spike"] += 1
             else:
-                events.extend(self._cleaned(tr, held))
+                events.extend(self._checked(tr, held))
         tr.before_held = held
         return events
+
+    def _checked(self, tr: AircraftTrack, sample: dict | None) -> list[Event]:
+        """ADS-B: the cleaned samples cross-checked by the offline rule
+        (:func:`specmon.crosscheck.cross_check`) on the samples held around them, each once
+        ``CROSS_CHECK_AHEAD`` samples have followed it (``sample`` None: the end of the data,
+        where the rest are checked on what there is, as offline at a track's end).  An outlier
+        goes on replaced from its neighbours, a stretch that disagrees with the positions
+        unknown, so one bad value decides no verdict live either."""
+        if not self.config.cross_check:
+            return self._cleaned(tr, sample)
+        if sample is not None:
+            far = (tr.phase == "tracking" and self._centre is not None and self.config.runway is None and
+                   float(haversine_m(float(sample[S.LAT]), float(sample[S.LON]), *self._centre))
+                   > approach.MAX_APPROACH_X_M + 10_000)
+            if far and not tr.ahead:  # far from every runway: it cannot establish (cost: 200 aircraft)
+                tr.checking.clear()
+                return self._cleaned(tr, sample)
+            tr.checking.append(sample)
+            tr.ahead += 1
+        events: list[Event] = []
+        if tr.ahead and (tr.ahead >= CROSS_CHECK_AHEAD + CROSS_CHECK_BATCH - 1 or sample is None):
+            rows = list(tr.checking)
+            ready = tr.ahead - CROSS_CHECK_AHEAD + 1 if sample is not None else tr.ahead
+            k = len(rows) - tr.ahead
+            tr.ahead -= ready
+            for s in self._cross_checked(tr, rows, range(k, k + ready)):
+                events.extend(self._cleaned(tr, s))
+            while len(tr.checking) - tr.ahead > CROSS_CHECK_BEFORE:
+                tr.checking.popleft()
+        return events
+
+    def _overdue(self, tr: AircraftTrack, now: float) -> list[Event]:
+        """Samples waiting for their cross-check longer than its neighbours reach
+        (``crosscheck.NEIGHBOUR_MAX_S``: offline, samples further away say nothing of them; a
+        feed that goes on without new positions) go on, checked on what there is."""
+        events: list[Event] = []
+        if tr.held is not None and now - float(tr.held[S.TIME]) > crosscheck.NEIGHBOUR_MAX_S:
+            # the same for the fix held for the spike filter (offline takes the next fix however
+            # late; live it is not held for ever: they differ only for a spike followed by 15 s
+            # without a position, e.g. OpenSky repeating the last one)
+            events.extend(self._release(tr, end=False))
+        if tr.ahead and now - float(tr.checking[-tr.ahead][S.TIME]) > crosscheck.NEIGHBOUR_MAX_S:
+            events.extend(self._checked(tr, None))
+        return events
+
+    @staticmethod
+    def _cross_checked(tr: AircraftTrack, rows: list[dict], ks: range) -> list[dict]:
+        """Rows ``ks`` of ``rows`` with the values the cross-check gives them (the rule on the
+        rows' arrays, :func:`specmon.crosscheck.check_columns`, as offline on the track's)."""
+        if len(rows) < 4:
+            return [rows[k] for k in ks]
+        def column(name: str) -> np.ndarray:
+            return np.array([_num(r.get(name)) for r in rows])
+
+        present = [c for c in CROSS_CHECKED if any(c in r for r in (rows[0], rows[ks[0]], rows[-1]))]
+        cols = {c: column(c) for c in present}
+        airborne = np.array([not _truthy(r.get(S.ONGROUND)) for r in rows])
+        changed, _ = crosscheck.check_columns(column(S.TIME), column(S.LAT), column(S.LON), airborne, cols,
+                                              np.arange(len(rows)) + 1)
+        if not changed:
+            return [rows[k] for k in ks]
+        out = []
+        for k in ks:
+            row = rows[k]
+            for c in changed:
+                v, was = float(cols[c][k]), _num(row.get(c))
+                if not (v == was or (math.isnan(v) and math.isnan(was))):
+                    row = dict(row) if row is rows[k] else row
+                    row[c] = v
+                    tr.counters["outlier"] += 1
+            out.append(row)
+        return out
 
     def _cleaned(self, tr: AircraftTrack, sample: dict | None) -> list[Event]:
         """The cleaned samples in order.  One without a climb rate (and without body-frame
@@ -456,12 +584,16 @@ class LiveSession:
             events.extend(self._process(tr, s))
         return events
 
-    def _release(self, tr: AircraftTrack) -> list[Event]:
+    def _release(self, tr: AircraftTrack, end: bool = True) -> list[Event]:
         """The held sample goes on (the last of a track is never a spike, as offline), and the
-        samples waiting for their climb rate with it (the end of the data)."""
+        samples waiting for their climb rate with it (the end of the data).  The samples
+        waiting for their cross-check go on only at an ``end``: a silence longer than the
+        cross-check's neighbours reach (offline, samples across a shorter one are neighbours)."""
         held, tr.held = tr.held, None
         tr.before_held = held if held is not None else tr.before_held
-        events = self._cleaned(tr, held) if held is not None else []
+        events = self._checked(tr, held) if held is not None else []
+        if tr.ahead and end:
+            events += self._checked(tr, None)
         return events + self._cleaned(tr, None)
 
     def _process(self, tr: AircraftTrack, sample: dict) -> list[Event]:
@@ -469,6 +601,9 @@ class LiveSession:
         t = float(sample[S.TIME])
         if tr.first_t is None:
             tr.first_t = t
+        tr.previous_t, tr.processed_t = tr.processed_t, t
+        if tr.previous_t is not None:  # the periods of the cleaned samples, as offline's max gap
+            tr.dts.append(t - tr.previous_t)
         if tr.phase == "tracking":
             if tr.aligned_until is not None:
                 if self._aligned_any(sample):
@@ -533,9 +668,6 @@ class LiveSession:
             return None
         found.sort(key=lambda f: f[0])
         tr.candidates = [self._candidate(rw, basis) for _, rw, _, _ in found]
-        if float(sample[S.TIME]) == tr.first_t:  # its first sample already inside the window (offline: open_start)
-            for c, (_, _, x, h) in zip(tr.candidates, found):
-                c.monitor.mark_unseen_start(unseen_start(x, h if basis.heights_known else None))
         tr.lead = tr.candidates[0]
         tr.phase = "established"
         tr.established_t = float(sample[S.TIME])
@@ -638,7 +770,7 @@ class LiveSession:
                 continue
             if gap and (c.pending or c.window.samples):  # offline: only gaps within the window
                 c.pending.append([gap_in_data(t - prev, prev_x), False, False])
-            c.pending.append([fs, False, False])
+            c.pending.append([fs, False, False, tr.previous_t])
             x, h = fs[S.X], fs[S.H]
             if c.alignment.aligned(x, fs[S.Y], h, c.alignment.relative(trk)):
                 c.last_aligned_t = t
@@ -660,6 +792,7 @@ class LiveSession:
             if ended:
                 c.done = True
         events.extend(self._relead(tr, t))
+        events.extend(self._confirm_descent(tr, t))
         lead = tr.lead
         h = lead.last_frame[2]
         if lead.done:
@@ -700,14 +833,49 @@ class LiveSession:
                     if c is tr.lead:
                         events.append(WindowRestarted(tr.key, item[S.TIME], c.runway, item[S.X], item[S.H]))
             else:
+                if not c.window.samples:
+                    self._mark_start(tr, c, item, e[3])
                 c.window.add(item[S.TIME])
                 changes = self._changes(tr, c, c.monitor.update(item))
-                if c.window.samples < approach.MIN_WINDOW_SAMPLES:
-                    c.early.extend(changes)  # a shorter window is not judged (offline neither)
-                else:
-                    events.extend(c.early + changes)
-                    c.early = []
+                c.early.extend(changes)
+                events.extend(self._shown(tr, c))
         del c.pending[:n]
+        return events
+
+    def _mark_start(self, tr: AircraftTrack, c: Candidate, fs: dict, t_prev: float | None) -> None:
+        """The window's first sample: what came before it is unseen when nothing was observed
+        before it (the track starts inside the window) or the gate was passed in a gap longer
+        than the maximum gap (offline: ``Window.open_start``, the same reasons)."""
+        if t_prev is None:
+            c.monitor.mark_unseen_start(unseen_start(fs[S.X], fs[S.H] if c.basis.heights_known else None))
+        elif fs[S.TIME] - t_prev > tr.max_gap(self.config):
+            c.monitor.mark_unseen_start(gate_in_gap(fs[S.TIME] - t_prev))
+
+    @staticmethod
+    def _shown(tr: AircraftTrack, c: Candidate) -> list[Event]:
+        """The verdict changes held for ``c`` that may now be shown: its window is long enough
+        to be judged (offline: ``window_too_short``) and a descent has been seen."""
+        if c.window.samples < approach.MIN_WINDOW_SAMPLES or not tr.descent_seen:
+            return []
+        shown, c.early = c.early, []
+        return shown
+
+    def _confirm_descent(self, tr: AircraftTrack, t: float) -> list[Event]:
+        """While verdicts are held: the glide-path rule on the aligned run so far, once per
+        ``PROFILE_EVERY_S``; a descent releases them (the rule and the run are offline's:
+        :meth:`_profile`; the end of the approach applies it again to the whole run)."""
+        if tr.descent_seen or tr.lead is None or t - tr.profile_t < PROFILE_EVERY_S:
+            return []
+        tr.profile_t = t
+        profile = self._profile(tr, tr.all_samples())
+        if profile is None or not profile.is_approach:
+            return []
+        tr.descent_seen = True
+        events: list[Event] = [DescentSeen(tr.key, t, tr.lead.runway, profile)]
+        events.extend(self._shown(tr, tr.lead))
+        for c in tr.candidates:
+            if c is not tr.lead:
+                self._shown(tr, c)  # dropped: should one lead later, _relead shows its decided states
         return events
 
     @staticmethod
@@ -730,6 +898,9 @@ class LiveSession:
         tr.lead = best
         x, _, h = best.last_frame
         events: list[Event] = [Established(tr.key, t, best.runway, x, h, best.basis)]
+        if not tr.descent_seen or best.window.samples < approach.MIN_WINDOW_SAMPLES:
+            return events  # its verdicts are still held
+        best.early = []
         for sid, (st, lo, hi) in best.states.items():
             if st != UNKNOWN:  # what is already decided on the runway now judged
                 events.append(VerdictChange(tr.key, t, sid, self._name(sid), UNKNOWN, st, x, h, math.nan, lo, hi))
@@ -791,8 +962,11 @@ class LiveSession:
         for key in list(self.tracks):
             tr = self.tracks[key]
             silence = now - tr.last_t
-            if tr.held is not None and silence > min(tr.max_gap(self.config), self.config.vanish_after_s):
-                events.extend(self._release(tr))  # a long silence follows it: judge it now
+            if (tr.held is not None or tr.ahead) and silence > min(tr.max_gap(self.config),
+                                                                   self.config.vanish_after_s):
+                # a long silence follows it: judge it now
+                events.extend(self._release(tr, end=silence > crosscheck.NEIGHBOUR_MAX_S))
+            events.extend(self._overdue(tr, now))
             if tr.phase in ("established", "decided"):
                 if silence > self.config.vanish_after_s:
                     events.append(self._complete(tr, "vanished", open_end=tr.phase == "established"))
@@ -852,15 +1026,17 @@ class LiveSession:
         elif profile is not None and not profile.is_approach:
             # the offline rule on the run it established on: level or climbing along the axis
             not_judged, verdicts = f"{NOT_AN_APPROACH}: {profile.describe()}", []
+        withdrawn = bool(tr.descent_seen and not_judged.startswith(("it may be", NOT_AN_APPROACH)))
         last_aligned = max((c.last_aligned_t for c in tr.candidates), default=tr.last_t)
         done = Completed(tr.key, tr.last_t, reason, tr.label, dict(tr.aircraft), tr.runway, verdicts,
-                         samples, dict(tr.counters), tr.lead.window if tr.lead else None, not_judged)
+                         samples, dict(tr.counters), tr.lead.window if tr.lead else None, not_judged, withdrawn)
         self.counters["completed"] += 1
         # start over: the aircraft may fly another approach; not before it has left this one
         tr.history = deque()
         tr.approach = []
         tr.phase, tr.candidates, tr.lead = "tracking", [], None
         tr.decided_t, tr.ground_count, tr.stale, tr.gap_marked = None, 0, False, False
+        tr.descent_seen, tr.profile_t = False, -math.inf
         tr.aligned_until = last_aligned if rearm else None
         return done
 
