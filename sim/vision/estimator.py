@@ -10,12 +10,6 @@ from the paper, each measured in bench/bench_vision.py:
   alignment alone, started where the tracker predicts the landmarks, and falls back to
   SIFT when that does not hold.  A frame then costs a third of a SIFT one; the estimates are
   as accurate (on the frames both give a pose) and more frames have one;
-* without a warm start (the hand-over, three frames lost) the runway is looked for where
-  the estimator's prior pose puts it, with a margin for that pose's error, and the
-  features are fitted from that prediction: far out the region the paper's cold start
-  needs (the reference's, widened) was four to ten times larger, and SIFT on it, at the
-  far references' enlargement of 3, cost 110-120 ms a frame against 10-30 ms; a run that
-  starts deviated loses the runway for a hundred frames far out and paid it on each;
 * poses refused as jumps that agree with each other for ``reacquire_frames`` frames replace
   the pose they were gated against: one false registration accepted far out (11 inliers, x
   21 m short) otherwise made every later frame a "jump" and the estimate never recovered.
@@ -64,12 +58,6 @@ class EstimatorConfig:
     # KARB 06, beyond about 400 m) the alignment alone left x twice as far off (10 m against
     # 5 m at 600-800 m), its scale barely constrained, each tracked frame inheriting the last
     track_min_side_px: int = 64
-    # without a warm start the runway is looked for, and the features fitted, where the pose
-    # expected puts it (the prior carried to the predicted distance), this many pixels off
-    # at most beyond the localiser's margin: the instruments' pose at the hand-over (AHRS yaw
-    # 1° RMS, roll and pitch 0.5°, sim/instruments.py: 3° is 29 px at the default camera's
-    # 554 px focal length), then the last good pose (measured within 8 px after 30 lost frames)
-    prior_px: tuple[float, float] = (30.0, 10.0)
 
 
 @dataclass(frozen=True)
@@ -137,17 +125,6 @@ class VisionEstimator:
             return None
         return reg
 
-    def _expected(self, x_hint: float | None) -> tuple[np.ndarray, float] | None:
-        """Without a warm start: the ground homography of the pose expected (the prior carried
-        to ``x_hint``) and how many pixels it may be off; None with a warm start or no prior."""
-        if self.h_ground is not None or self.prior is None:
-            return None
-        expected = self.prior
-        if x_hint is not None and math.isfinite(x_hint):
-            expected = expected.with_(x=x_hint)
-        # K [r1 r2 t]: its third coordinate is the depth, as the localiser's clipping needs
-        return self.camera.ground_homography(expected), self.cfg.prior_px[0 if self.ref_index < 0 else 1]
-
     def _another_track(self, pose: Pose, x_hint: float | None) -> bool:
         """Whether ``pose``, refused as a jump, continues the refused poses before it (carried
         forward by the change of the predicted distance) for ``reacquire_frames`` frames."""
@@ -190,12 +167,11 @@ class VisionEstimator:
         if reg is None:
             self.since_sift = 0
             ref = self.stack[self.best]
-            expected = self._expected(x_hint)
-            roi = self.localiser.locate(image, ref, self.h_ground, expected)
+            roi = self.localiser.locate(image, ref, self.h_ground)
             if roi is None:
                 return self._fail(t, "runway not in view")
             pts, desc = detect(image, roi, self.stack.config.features, ref.scale)
-            reg = register(self.stack, self.best, pts, desc, self.h_ground if expected is None else expected[0], rcfg)
+            reg = register(self.stack, self.best, pts, desc, self.h_ground, rcfg)
             if reg is None and rcfg.ecc_fallback and self.h_ground is not None:
                 strict = replace(rcfg, ecc_min_correlation=rcfg.ecc_fallback_min_correlation)
                 reg = track_ecc(self.stack, self.best, image, self.h_ground, strict)
