@@ -98,9 +98,11 @@ class RunOptions:
 
 
 @contextlib.contextmanager
-def stopping_on_signals(signums=("SIGTERM", "SIGHUP")):
-    """Inside, SIGTERM and SIGHUP raise KeyboardInterrupt, as Ctrl-C does (only the main thread
-    can take signals; elsewhere this does nothing)."""
+def stopping_on_signals(signums=("SIGINT", "SIGTERM", "SIGHUP")):
+    """Inside, SIGINT, SIGTERM and SIGHUP raise KeyboardInterrupt, as Ctrl-C does (only the main
+    thread can take signals; elsewhere this does nothing).  SIGINT too, because a process started
+    in the background by a non-interactive shell (a script's ``specmon live … &``) inherits SIGINT
+    ignored, and Python then installs no Ctrl-C handler: ``kill -INT`` would be lost."""
     previous = {}
     if threading.current_thread() is threading.main_thread():
         for name in signums:

@@ -450,11 +450,19 @@ def test_cli_live_session_with_alert(tmp_path, capsys):
         [(v["id"], v["status"], v["robustness"]) for v in live]
 
 
-def test_ctrl_c_ends_with_the_full_report(tmp_path):
-    """SIGINT to a real `specmon live` process mid-approach: the report of what was recorded."""
+@pytest.mark.parametrize("inherited", ["default", "ignored"])
+def test_ctrl_c_ends_with_the_full_report(tmp_path, inherited):
+    """SIGINT to a real `specmon live` process mid-approach: the report of what was recorded;
+    also when the process inherited SIGINT ignored (started with `&` by a non-interactive shell)."""
     import signal
     import subprocess
     import sys
+
+    def start():
+        if inherited == "ignored":
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        elif inherited == "default":
+            signal.signal(signal.SIGINT, signal.SIG_DFL)
 
     port = free_port()
     pkts = synthetic_approach(KARB, dw=SINK)
@@ -465,7 +473,7 @@ def test_ctrl_c_ends_with_the_full_report(tmp_path):
                              "import sys; from specmon.cli import main; sys.exit(main(sys.argv[1:]))",
                              "live", f"udp:127.0.0.1:{port}", "--runway", "KARB/06", "--vso", "48kt",
                              "--gate-height", f"{SYNTH_GATE_M}m", "--max-gap", "1", "--record", str(record), "--junit", str(junit), "--plain"],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, preexec_fn=start)
     sender.start()
     try:
         end = time.monotonic() + 20

@@ -48,7 +48,7 @@ to seven samples late. A silence longer than the maximum gap is shown at once; i
 unknown where the samples' own times show a gap, never satisfied. At the end of each
 approach the offline checker's report of the recording is printed (`specmon check` of the
 recording gives the same); --json/--html/--junit write them all at the end, --out-dir one
-per approach. Ctrl-C, SIGTERM and SIGHUP end the session the same way: open approaches
+per approach. Ctrl-C (SIGINT), SIGTERM and SIGHUP end the session the same way: open approaches
 judged, the recording flushed, the reports written.
 """
 
