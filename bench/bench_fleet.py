@@ -53,6 +53,9 @@ class Measured:
     cpu: float  # s, user + system of the process tree (every process waited for)
     load: tuple[float, float]  # the 1-min load average at the start and the end
     cp: subprocess.CompletedProcess
+    # MB, the process tree's proportional set size summed: forked workers share the parent's
+    # pages, which the summed RSS counts once per process; PSS counts each page once in all
+    peak_pss: float = 0.0
 
     @property
     def loads(self) -> str:
@@ -69,14 +72,15 @@ def run_measured(cmd: list[str], cwd=None) -> Measured:
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd)
-    peak = [0.0]
+    peak = [0.0, 0.0]
 
     def sample():
         p = psutil.Process(proc.pid)
         while proc.poll() is None:
             try:
-                rss = p.memory_info().rss + sum(c.memory_info().rss for c in p.children(recursive=True))
-                peak[0] = max(peak[0], rss / 2**20)
+                tree = [p, *p.children(recursive=True)]
+                peak[0] = max(peak[0], sum(q.memory_info().rss for q in tree) / 2**20)
+                peak[1] = max(peak[1], sum(q.memory_full_info().pss for q in tree) / 2**20)
             except psutil.Error:
                 pass
             time.sleep(0.2)
@@ -89,7 +93,7 @@ def run_measured(cmd: list[str], cwd=None) -> Measured:
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return Measured(wall, peak[0], cpu, (load0, os.getloadavg()[0]),
-                    subprocess.CompletedProcess(cmd, proc.returncode, out, err))
+                    subprocess.CompletedProcess(cmd, proc.returncode, out, err), peak[1])
 
 
 FLEET_JOB = """
@@ -197,10 +201,12 @@ def part2(lines: int, nul_gb: float, tmp: Path, judge: bool = True) -> None:
     print(f"  streamed (dataset reader and flight cutter, reading only): {m.wall:.0f} s ({m.loads}), CPU "
           f"{m.cpu:.0f} s, peak {m.peak:.0f} MB, {m.cp.stdout.strip()} flights")
     if judge:
-        m = run_measured([PY, "-m", "specmon", "check", str(path), "--aircraft", "A320", "--quiet", "--jobs", "2"])
-        print(f"  specmon check FILE --quiet (streamed, every flight judged, 2 processes): {m.wall:.0f} s "
-              f"({m.loads}), CPU {m.cpu:.0f} s, peak {m.peak:.0f} MB (all processes), exit {m.cp.returncode}; "
-              f"target under 500 MB: {'met' if m.peak < 500 else 'NOT met'}")
+        for jobs in ("1", "2"):
+            m = run_measured([PY, "-m", "specmon", "check", str(path), "--aircraft", "A320", "--quiet", "--jobs", jobs])
+            print(f"  specmon check FILE --quiet --jobs {jobs} (streamed, every flight judged): {m.wall:.0f} s "
+                  f"({m.loads}), CPU {m.cpu:.0f} s, peak {m.peak:.0f} MB RSS summed over the processes, "
+                  f"{m.peak_pss:.0f} MB PSS, exit {m.cp.returncode}; target under 500 MB: "
+                  f"{'met' if m.peak < 500 else 'NOT met'} (RSS)")
     if nul_gb > 0:
         small = tmp / "small.csv"
         write_csv(small, 20)
