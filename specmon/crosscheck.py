@@ -100,6 +100,14 @@ def _wrap(a: np.ndarray) -> np.ndarray:
     return (a + 180.0) % 360.0 - 180.0
 
 
+def _good_neighbours(idx: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """For each of ``n`` samples, the position in ``idx`` (the good samples, ascending) of the
+    last good sample before it (-1 if none) and of the first good sample after it (``idx.size``
+    if none); a good sample is neither its own before nor after."""
+    i = np.arange(n)
+    return np.searchsorted(idx, i, side="left") - 1, np.searchsorted(idx, i, side="right")
+
+
 def neighbour_prediction(t: np.ndarray, v: np.ndarray, good: np.ndarray, angle: bool = False) -> np.ndarray:
     """Per sample, the value interpolated between the nearest ``good`` samples before and
     after it (never the sample itself); at the ends, extrapolated from the two nearest on
@@ -110,9 +118,7 @@ def neighbour_prediction(t: np.ndarray, v: np.ndarray, good: np.ndarray, angle: 
     m = idx.size
     if m < 2:
         return out
-    i = np.arange(n)
-    ka = np.searchsorted(idx, i, side="left") - 1  # in idx: the last good sample before i
-    kb = np.searchsorted(idx, i, side="right")  # and the first good sample after it
+    ka, kb = _good_neighbours(idx, n)  # in idx: the last good sample before i, the first after it
     # at the ends: the two nearest good samples on the one side, their slope carried no
     # further than their own spacing (held values make a far extrapolation wild)
     only_right, only_left = ka < 0, kb >= m
@@ -201,9 +207,7 @@ def carried_altitude(t: np.ndarray, alt: np.ndarray, rate: np.ndarray, good: np.
     out = np.full(n, np.nan)
     if idx.size < 1:
         return out
-    i = np.arange(n)
-    before = np.searchsorted(idx, i, side="left") - 1  # the last good sample before i
-    after = np.searchsorted(idx, i, side="right")  # the first good sample after i
+    before, after = _good_neighbours(idx, n)
     has = (before >= 0) | (after < idx.size)
     j = np.where(before >= 0, idx[np.clip(before, 0, idx.size - 1)], idx[np.clip(after, 0, idx.size - 1)])
     r = 0.5 * (rate[j] + rate)  # the mean rate between the two samples (trapezoid)
@@ -221,9 +225,7 @@ def one_sided_agreement(t: np.ndarray, v: np.ndarray, good: np.ndarray) -> np.nd
     out = np.full(n, np.nan)
     if idx.size < 4:
         return out
-    i = np.arange(n)
-    before = np.searchsorted(idx, i, side="left") - 1
-    after = np.searchsorted(idx, i, side="right")
+    before, after = _good_neighbours(idx, n)
     ok = (before >= 1) & (after <= idx.size - 2)
     b1, b2 = idx[np.clip(before, 0, idx.size - 1)], idx[np.clip(before - 1, 0, idx.size - 1)]
     a1, a2 = idx[np.clip(after, 0, idx.size - 1)], idx[np.clip(after + 1, 0, idx.size - 1)]

@@ -283,3 +283,21 @@ class SbsServer(threading.Thread):
         except OSError:
             pass
         self.join(5)
+
+
+def interrupt_mid_approach(proc, sender, k: int, signum, timeout: float) -> str:
+    """Start ``sender``, wait until it has sent ``k`` packets (at most 20 s), send ``signum`` to
+    the live process ``proc`` half a second later and return what it printed until it ended."""
+    sender.start()
+    try:
+        end = time.monotonic() + 20
+        while sender.sent < k and time.monotonic() < end:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        proc.send_signal(signum)
+        out, _ = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        sender.stop()
+    return out

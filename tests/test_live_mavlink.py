@@ -17,7 +17,8 @@ from specmon.live import Completed, Established, LiveConfig, LiveSession, Stale,
 from specmon.runways import RunwayDatabase, runway_from_file
 from specmon.spec import load_spec
 
-from live_senders import MavlinkSender, _mav, _packed, free_port, synthetic_approach, timed, tlog_packets
+from live_senders import (MavlinkSender, _mav, _packed, free_port, interrupt_mid_approach, synthetic_approach, timed,
+                          tlog_packets)
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -474,18 +475,7 @@ def test_ctrl_c_ends_with_the_full_report(tmp_path, inherited):
                              "live", f"udp:127.0.0.1:{port}", "--runway", "KARB/06", "--vso", "48kt",
                              "--gate-height", f"{SYNTH_GATE_M}m", "--max-gap", "1", "--record", str(record), "--junit", str(junit), "--plain"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, preexec_fn=start)
-    sender.start()
-    try:
-        end = time.monotonic() + 20
-        while sender.sent < k and time.monotonic() < end:
-            time.sleep(0.05)
-        time.sleep(0.5)
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        sender.stop()
+    out = interrupt_mid_approach(proc, sender, k, signal.SIGINT, timeout=20)
     assert proc.returncode == 1, out  # Φ3 violated before the interrupt
     assert "established on KARB/06" in out and "Φ3 vertical speed VIOLATED" in out
     assert "approach 1: KARB/06" in out  # the offline checker's table of the recording

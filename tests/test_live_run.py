@@ -23,7 +23,7 @@ from specmon.runways import RunwayDatabase
 from specmon.spec import load_spec
 from specmon.trace import Datum, Trace
 
-from live_senders import MavlinkSender, _mav, _packed, free_port, synthetic_approach
+from live_senders import MavlinkSender, _mav, _packed, free_port, interrupt_mid_approach, synthetic_approach
 from test_live_equivalence import approach
 
 pytestmark = pytest.mark.timeout(90)
@@ -180,18 +180,7 @@ def test_sigterm_and_sighup_end_it_as_ctrl_c_does(tmp_path, signame):
     sender = MavlinkSender(port, pkts[:k] + [("sleep", 30.0)], pace_s=PACE)
     record, junit, log = tmp_path / "rec.tlog", tmp_path / "r.xml", tmp_path / "live.log"
     proc = _live_process(port, tmp_path, *GATE, "--record", str(record), "--junit", str(junit), "--log", str(log))
-    sender.start()
-    try:
-        end = time.monotonic() + 20
-        while sender.sent < k and time.monotonic() < end:
-            time.sleep(0.05)
-        time.sleep(0.5)
-        proc.send_signal(getattr(signal, signame))
-        out, _ = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        sender.stop()
+    out = interrupt_mid_approach(proc, sender, k, getattr(signal, signame), timeout=30)
     assert proc.returncode == 0, out  # judged (an approach cut short: unknown, nothing violated)
     assert "approach 1: KARB/06" in out and "the data end before h ≤ h_f" in out
     assert "<testsuite" in junit.read_text()

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from ..report.common import display_id
 from ..units import FT
 
 DIMENSIONS = {"runway": "runway", "operator": "operator (ICAO prefix of the callsign)",
@@ -66,14 +67,6 @@ def reason_class(reason: str | None) -> str:
         return "no reason given"
     text = _NUMBER.sub("#", str(reason)).split(";")[0].strip()
     return text[:140]
-
-
-def display_id(spec_id: str) -> str:
-    if spec_id == "phi":
-        return "Φ"
-    if spec_id.startswith("phi") and spec_id[3:].isdigit():
-        return "Φ" + spec_id[3:]
-    return spec_id
 
 
 @dataclass
