@@ -256,10 +256,12 @@ def test_tcp_link_with_the_server_restarting(tmp_path):
     events, link, record, _ = drive(first[:k] + [("restart",)] + second[k:], tmp_path, transport="tcp")
     assert link.stats.restarts == 1 and link.stats.lost == 0
     assert link.stats.packets > 0.8 * len(first)  # what was sent while reconnecting is lost, no more
+    # unknown if the data have a gap longer than the maximum gap on the vehicle's own clock, as the
+    # offline checker of the recording decides: a silence of the link while it reconnects is no
+    # gap when the packets sent meanwhile arrive after it with their own times (a Stale event on
+    # the receive clock does not decide it, so it is not asserted on)
     online = assert_same_as_offline(events, record)
-    assert online[0].status in ("satisfied", "unknown")  # unknown if the reconnection took > max gap
-    if any(isinstance(e, Stale) and e.gap_marked for e in events):
-        assert online[0].status == "unknown"
+    assert online[0].status in ("satisfied", "unknown")
 
 
 def test_serial_link_through_a_pseudo_terminal(tmp_path):
