@@ -16,6 +16,7 @@ could not fix lent by its neighbours, and a fleet run that judges them all.
 from __future__ import annotations
 
 import math
+import pickle
 import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
@@ -308,6 +309,30 @@ def _iso(t: float) -> str:
 
 
 # --- a fleet run -------------------------------------------------------------------------------
+class Sealed:
+    """An object that crosses processes pickled once: a deferred flight's prepared track goes
+    from a worker to the parent, which only holds it, and back to a worker.  Unpickled and
+    pickled again in the parent it cost 0.5 ms a flight (measured, 1000 synthetic flights);
+    sealed, the parent moves its bytes.  In one process it is never pickled at all."""
+
+    def __init__(self, obj: object):
+        self._obj: object | None = obj
+        self._bytes: bytes | None = None
+
+    def __getstate__(self) -> bytes:
+        if self._bytes is None:
+            self._bytes = pickle.dumps(self._obj, protocol=pickle.HIGHEST_PROTOCOL)
+        return self._bytes
+
+    def __setstate__(self, state: bytes) -> None:
+        self._obj, self._bytes = None, state
+
+    def open(self) -> object:
+        if self._obj is None:
+            self._obj = pickle.loads(self._bytes)
+        return self._obj
+
+
 @dataclass
 class Judged:
     """What a worker sends back for one flight: rows, not traces (they stay where they were cut),
@@ -320,19 +345,19 @@ class Judged:
     datum: list[DatumSample]
     needs_datum: bool
     seconds: dict[str, float] = field(default_factory=dict)
-    prepared: object | None = None  # specmon.checker.Prepared, only when needs_datum
+    prepared: Sealed | None = None  # of a specmon.checker.Prepared, only when needs_datum
     deferred: bool = False  # not judged yet: no approach fixes its datum (judged once one is lent, or not)
 
 
 def judge_flights(items: list, opts, hints: dict[str, Datum] | None = None) -> list[Judged]:
-    """Judge a batch of flights (a worker's task: local process or Dask): traces, or the
+    """Judge a batch of flights (a worker's task: local process or Dask): traces, or the sealed
     prepared tracks of flights that wait for a datum (``hints``: the datum lent to each, by
     flight id, where one was).
 
     A flight none of whose approaches fixes its datum is not judged the first time: it comes
     back deferred, with its approaches' window starts (what lending looks at), and is judged
     once, with the datum its neighbours lend or without one."""
-    from .checker import Prepared, judge_prepared, prepare, unresolved_approaches
+    from .checker import judge_prepared, prepare, unresolved_approaches
     from .results_table import approach_rows, flight_row
 
     out = []
@@ -344,7 +369,7 @@ def judge_flights(items: list, opts, hints: dict[str, Datum] | None = None) -> l
             result = FlightResult(trace.source, trace.label, trace.format, dict(trace.aircraft), error=error.one_line())
             out.append(Judged(flight_id, flight_row(flight_id, trace, result), [], [], False))
             continue
-        prepared = item if isinstance(item, Prepared) else None
+        prepared = item.open() if isinstance(item, Sealed) else None
         trace = prepared.trace if prepared is not None else item
         flight_id = trace.meta.get("flight_id", trace.label)
         no_approach = False
@@ -359,7 +384,7 @@ def judge_flights(items: list, opts, hints: dict[str, Datum] | None = None) -> l
                     stages["monitoring"] = time.perf_counter() - t0 - stages.get("segmentation", 0.0)
                     samples = [DatumSample(trace.label, a.t_start, a.runway.lat, a.runway.lon, a.datum.method,
                                            a.datum.offset_m, a.datum.uncertainty_m) for a in waiting]
-                    out.append(Judged(flight_id, {}, [], samples, True, stages, prepared, deferred=True))
+                    out.append(Judged(flight_id, {}, [], samples, True, stages, Sealed(prepared), deferred=True))
                     continue
             result = judge_prepared(prepared, judging)
         except InputError as exc:
@@ -370,7 +395,7 @@ def judge_flights(items: list, opts, hints: dict[str, Datum] | None = None) -> l
         wants = result.judged and needs_datum(result)
         out.append(Judged(flight_id, flight_row(flight_id, trace, result, no_approach),
                           approach_rows(result, flight_id, trace), datum_samples(result), wants, stages,
-                          prepared if wants and first else None))
+                          Sealed(prepared) if wants and first else None))
     return out
 
 
