@@ -59,7 +59,7 @@ import pandas as pd
 
 from . import signals as S
 from .runways import EARTH_RADIUS_M
-from .trace import Finding, Trace
+from .trace import Finding, Trace, float_column
 from .units import FPM, FT, KT
 
 MOVING_MPS = 20.0  # ~40 kt: below it (taxiing, a hover) the positions give no usable direction
@@ -465,7 +465,7 @@ def _flag(d: pd.DataFrame, present: set) -> np.ndarray:
     """The on-ground flag as 1.0 / 0.0, an unknown flag as 0.0 (airborne)."""
     if S.ONGROUND not in present:
         return np.zeros(len(d))
-    return d[S.ONGROUND].to_numpy(dtype=float, na_value=0.0)
+    return float_column(d[S.ONGROUND], na_value=0.0)
 
 
 def _fmt(rule: Rule, value: float) -> str:

@@ -9,6 +9,7 @@ ENU up-component would add the earth's curvature drop (8 m at 10 km) to it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import pymap3d
@@ -18,7 +19,11 @@ from .runways import Runway
 
 def axis(runway: Runway) -> tuple[np.ndarray, np.ndarray]:
     """Unit vectors (east, north) of the landing direction and of 'left of it'."""
-    hdg = np.radians(runway.heading_deg)
+    return axis_of(runway.heading_deg)
+
+
+def axis_of(heading_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    hdg = np.radians(heading_deg)
     forward = np.array([np.sin(hdg), np.cos(hdg)])
     left = np.array([-np.cos(hdg), np.sin(hdg)])
     return forward, left
@@ -61,23 +66,26 @@ class Positions:
         ...), with each runway's constants computed as pymap3d computes them."""
         if not runways:
             return np.empty((0, len(self.x))), np.empty((0, len(self.x)))
-        ref = np.array([pymap3d.geodetic2ecef(r.lat, r.lon, 0.0) for r in runways], dtype=float)
-
-        def column(values) -> np.ndarray:
-            return np.array(values, dtype=float)[:, np.newaxis]
-
-        lat0 = [np.radians(r.lat) for r in runways]
-        lon0 = [np.radians(r.lon) for r in runways]
-        cos_lon, sin_lon = column([np.cos(v) for v in lon0]), column([np.sin(v) for v in lon0])
-        cos_lat, sin_lat = column([np.cos(v) for v in lat0]), column([np.sin(v) for v in lat0])
-        u, v, w = self.x - ref[:, 0:1], self.y - ref[:, 1:2], self.z - ref[:, 2:3]
+        k = np.array([_frame_constants(r.lat, r.lon, r.heading_deg) for r in runways], dtype=float)
+        x0, y0, z0, cos_lon, sin_lon, cos_lat, sin_lat, f0, f1, l0, l1 = (k[:, i:i + 1] for i in range(11))
+        u, v, w = self.x - x0, self.y - y0, self.z - z0
         t = cos_lon * u + sin_lon * v
         east = -sin_lon * u + cos_lon * v
         north = -sin_lat * t + cos_lat * w
-        axes = [axis(r) for r in runways]
-        f0, f1 = column([a[0][0] for a in axes]), column([a[0][1] for a in axes])
-        l0, l1 = column([a[1][0] for a in axes]), column([a[1][1] for a in axes])
         return -(east * f0 + north * f1), east * l0 + north * l1
+
+
+@lru_cache(maxsize=4096)
+def _frame_constants(lat: float, lon: float, heading_deg: float) -> tuple[float, ...]:
+    """A runway's constants for :meth:`Positions.xy_many`, as pymap3d computes them: its
+    threshold in ECEF, the cosines and sines of its latitude and longitude, and its axes.
+    Remembered: a fleet puts every flight near an airport in the frames of the same runways,
+    and these cost 0.1 ms a flight (measured), more than the rotation of a track."""
+    ref = pymap3d.geodetic2ecef(lat, lon, 0.0)
+    lat0, lon0 = np.radians(lat), np.radians(lon)
+    forward, left = axis_of(heading_deg)
+    return (*(float(v) for v in ref), float(np.cos(lon0)), float(np.sin(lon0)), float(np.cos(lat0)),
+            float(np.sin(lat0)), float(forward[0]), float(forward[1]), float(left[0]), float(left[1]))
 
 
 def position(lat, lon, alt, runway: Runway) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

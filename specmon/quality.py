@@ -20,7 +20,7 @@ import pandas as pd
 
 from . import signals as S
 from .runways import haversine_m
-from .trace import Finding, Trace
+from .trace import Finding, Trace, float_column
 
 MAX_SPEED_MPS = 400.0  # faster than any aircraft on approach: a position spike
 MAX_CLIMB_MPS = 60.0  # ~12000 ft/min between consecutive fixes: an altitude spike
@@ -91,7 +91,7 @@ def clean(trace: Trace) -> Trace:
             # position freezes on the ground): keep those rows aside for the datum estimate
             at = rows[stale]
             stale_rows = StaleRows(t[at], d[S.ALT].to_numpy(float, na_value=np.nan)[at] if S.ALT in present else None,
-                                   d[S.ONGROUND].to_numpy(float, na_value=np.nan)[at] if S.ONGROUND in present
+                                   float_column(d[S.ONGROUND])[at] if S.ONGROUND in present
                                    else None, lines(at))
             trace = trace.with_(meta=dict(trace.meta, stale_rows=stale_rows))
             rows, lat, lon = rows[~stale], lat[~stale], lon[~stale]

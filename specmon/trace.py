@@ -179,6 +179,15 @@ def _any_value(column: pd.Series) -> bool:
     return bool(column.notna().any())
 
 
+def float_column(column: pd.Series, na_value: float = np.nan) -> np.ndarray:
+    """``column.to_numpy(float, na_value=na_value)``; a plain bool column (every flag known)
+    converted by numpy: pandas' NA handling costs 60 µs a call there (measured), and the
+    on-ground flag is read so for every flight of a fleet."""
+    if column.dtype == bool:
+        return column.to_numpy().astype(float)
+    return column.to_numpy(dtype=float, na_value=na_value)
+
+
 def signal_table(columns: dict[str, Any], index=None) -> pd.DataFrame:
     """A DataFrame of ``columns`` whose column labels are a plain (object) index: pandas 3
     makes them an Arrow string index, on which each ``data[name]`` costs about 25 µs against

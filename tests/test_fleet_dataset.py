@@ -286,3 +286,31 @@ def test_a_flight_without_its_own_datum_is_judged_once_at_the_windows_it_reports
                 assert [(a.runway.name, a.datum, a.t_start) for a in found] == \
                     [(a.runway.name, a.datum, a.window.t_start) for a in judged], path.name
     assert waiting >= 10  # most real tracks end before touchdown: their datum is lent
+
+
+def test_a_deferred_flight_crosses_processes_sealed(opts):
+    """A deferred flight's prepared track goes from a worker to the parent and back pickled
+    once: the parent holds its bytes (never the track), and the worker that opens them judges
+    it as the first worker would have."""
+    import pickle
+
+    from specmon.adapters import read_tracks
+    from specmon.fleet import judge_flights
+
+    deferred = []
+    for path in sorted((ROOT.parent / "shared" / "flights" / "opensky").glob("*.csv")):
+        for trace in read_tracks(path):
+            j = judge_flights([trace.with_(meta=dict(trace.meta, adsb=True))], opts)[0]
+            if j.deferred:
+                deferred.append(j)
+    assert len(deferred) >= 5
+    for j in deferred:
+        in_parent = pickle.loads(pickle.dumps(j))  # worker -> parent
+        assert in_parent.prepared._obj is None and isinstance(in_parent.prepared._bytes, bytes)
+        in_worker = pickle.loads(pickle.dumps(in_parent.prepared))  # parent -> worker
+        assert in_worker._bytes == in_parent.prepared._bytes
+        [again] = judge_flights([in_worker], opts)
+        [here] = judge_flights([j.prepared], opts)  # never pickled: one process
+        assert pd.DataFrame(again.approaches).equals(pd.DataFrame(here.approaches))  # NaN where NaN
+        assert pd.Series(again.flight).equals(pd.Series(here.flight))
+        assert again.approaches and not again.deferred
