@@ -114,16 +114,32 @@ print(json.dumps({"seconds": time.perf_counter() - t0, "flights": p.flights, "ap
 """
 
 
+# what each process of a run loads before its first flight (the workers are forked from the parent
+# after it: they share its imports and load the runway table themselves)
+START_UP = ("from specmon import api; import specmon.adapters.dataset, specmon.checker, specmon.fleet, "
+            "specmon.results_table; from specmon.runways import RunwayDatabase; RunwayDatabase.bundled()")
+
+
 def part1(n_approaches: int, baseline: int, dask: bool, tmp: Path) -> None:
     import pandas as pd
 
     flights = int(round(n_approaches / JUDGED_SHARE / 1.05))  # FHMAC flies three circuits: 21 approaches per 20
     t0 = time.perf_counter()
-    files, rows = write_parquet_dataset(tmp / "ds", flights)
-    size = sum(f.stat().st_size for f in (tmp / "ds").rglob("*.parquet")) / 1e6
-    print(f"Part 1: {flights} flights synthesised ({rows:,} state vectors, {files} Parquet files, {size:.0f} MB) "
-          f"in {time.perf_counter() - t0:.0f} s")
-    m = run_measured([PY, "-c", FLEET_JOB, str(tmp / "ds"), str(tmp / "res"), "local"])
+    ds = tmp / f"ds-{flights}"
+    made = ds / "_SYNTHESISED"  # written last: a dataset of this size from an earlier run with --tmp
+    if made.exists():
+        files, rows = map(int, made.read_text().split())
+        how = "kept from an earlier run (--tmp)"
+    else:
+        shutil.rmtree(ds, ignore_errors=True)
+        files, rows = write_parquet_dataset(ds, flights)
+        made.write_text(f"{files} {rows}")
+        how = f"synthesised in {time.perf_counter() - t0:.0f} s"
+    for old in ("res", "res-dask", "files"):  # results of an earlier run would be resumed, not judged
+        shutil.rmtree(tmp / old, ignore_errors=True)
+    size = sum(f.stat().st_size for f in ds.rglob("*.parquet")) / 1e6
+    print(f"Part 1: {flights} flights ({rows:,} state vectors, {files} Parquet files, {size:.0f} MB) {how}")
+    m = run_measured([PY, "-c", FLEET_JOB, str(ds), str(tmp / "res"), "local"])
     if m.cp.returncode:
         print(m.cp.stderr[-3000:])
         raise SystemExit("the dataset run failed")
@@ -139,7 +155,11 @@ def part1(n_approaches: int, baseline: int, dask: bool, tmp: Path) -> None:
           f"judged once after a neighbour lent the datum: {job['lent']}")
     print("  time (reader and workers, wall inside each): " + ", ".join(f"{k} {v:.0f} s ({100 * v / total:.0f} %)"
                                                                      for k, v in stages.items()))
-    projected = per_approach * TARGET_APPROACHES / 2
+    start = run_measured([PY, "-c", START_UP]).cpu
+    marginal = max(m.cpu - start, 0.0) / n
+    projected = marginal * TARGET_APPROACHES / 2 + start
+    print(f"  start-up (imports and the runway table, one process): {start:.1f} s CPU; without it "
+          f"{1000 * marginal:.1f} ms per approach")
     print(f"  100,000 approaches at this CPU time per approach on two idle cores: {projected / 60:.1f} min "
           f"(target 10 min: {'met' if projected < 600 else 'NOT met'}); at this run's wall rate: "
           f"{TARGET_APPROACHES / (n / m.wall) / 60:.1f} min; peak under 1 GB {'met' if m.peak < 1024 else 'NOT met'}")
@@ -160,7 +180,7 @@ def part1(n_approaches: int, baseline: int, dask: bool, tmp: Path) -> None:
               f"approach; peak {b.peak:.0f} MB; the dataset path: {(b.cpu / n_b) / per_approach:.2f}x its "
               f"approaches per CPU-second")
     if dask:
-        d = run_measured([PY, "-c", FLEET_JOB, str(tmp / "ds"), str(tmp / "res-dask"), "dask"])
+        d = run_measured([PY, "-c", FLEET_JOB, str(ds), str(tmp / "res-dask"), "dask"])
         if d.cp.returncode:
             print(d.cp.stderr[-3000:])
             raise SystemExit("the Dask run failed")
@@ -228,9 +248,11 @@ def main(argv=None) -> int:
     ap.add_argument("--csv-lines", type=int, default=2_000_000, help="lines of the CSV of part 2 (0: skip)")
     ap.add_argument("--nul-gb", type=float, default=2.0)
     ap.add_argument("--csv-read-only", action="store_true", help="part 2 without judging the 2 million lines")
-    ap.add_argument("--tmp", default=None, help="scratch directory (default: a temporary one)")
+    ap.add_argument("--tmp", default=None, help="scratch directory, kept; a dataset of the same size synthesised "
+                    "there by an earlier run is used again (default: a temporary one, removed)")
     args = ap.parse_args(argv)
     tmp = Path(args.tmp or tempfile.mkdtemp(prefix="bench_fleet_"))
+    tmp.mkdir(parents=True, exist_ok=True)
     try:
         print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at the start")
         if args.approaches:
