@@ -94,6 +94,13 @@ def _aircraft(result: FlightResult, trace: Trace | None) -> dict:
             "aircraft_type": a.get("type")}
 
 
+def _file(source: str, trace: Trace | None) -> str:
+    """The file a flight came from; a flight cut from a dataset across files (a Parquet
+    partition's parts, a day's boundary) names every one, in reading order, " + " between."""
+    files = trace.meta.get("files") if trace is not None else None
+    return " + ".join(map(str, files)) if files and len(files) > 1 else source
+
+
 def approach_rows(result: FlightResult, flight_id: str, trace: Trace | None = None,
                   aircraft_type: str | None = None) -> list[dict]:
     """One row per judged approach of ``result`` (see COLUMNS and SPEC_FIELDS)."""
@@ -103,7 +110,7 @@ def approach_rows(result: FlightResult, flight_id: str, trace: Trace | None = No
         who["aircraft_type"] = aircraft_type
     for a in result.approaches:
         w = a.window
-        row = {"flight_id": flight_id, "file": result.source, **who, "approach": a.index,
+        row = {"flight_id": flight_id, "file": _file(result.source, trace), **who, "approach": a.index,
                "runway": a.runway.name, "airport": a.runway.airport, "runway_source": a.runway_source,
                "runway_lat": a.runway.lat, "runway_lon": a.runway.lon, "outcome": a.outcome,
                "status": approach_status(a), "t_start": w.t_start, "t_end": w.t_end, "x_start": w.x_start,
@@ -120,7 +127,7 @@ def approach_rows(result: FlightResult, flight_id: str, trace: Trace | None = No
 def flight_row(flight_id: str, trace: Trace, result: FlightResult, no_approach: bool = False) -> dict:
     t = trace.data["time"].to_numpy(dtype=float) if len(trace) else np.array([math.nan])
     not_judged = [f.message for f in result.quality if f.kind == "approach"]
-    return {"flight_id": flight_id, "file": trace.source, **_aircraft(result, trace),
+    return {"flight_id": flight_id, "file": _file(trace.source, trace), **_aircraft(result, trace),
             "t_first": float(np.nanmin(t)), "t_last": float(np.nanmax(t)), "samples": len(trace),
             "approaches": len(result.approaches), "not_judged": len(not_judged) + (0 if result.judged or no_approach else 1),
             "no_approach": bool(no_approach), "error": result.error,

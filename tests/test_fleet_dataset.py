@@ -79,6 +79,20 @@ def test_flights_are_cut_by_aircraft_not_by_file(local, flights):
     assert (table.set_index("icao24")["samples"].sort_index() == samples.sort_index()).all()
 
 
+def test_a_flight_across_files_names_every_file(local, dataset):
+    """The dataset's days are cut into three files at arbitrary rows: a flight whose rows lie
+    in two of them names both, in the flights table and in its approaches' rows."""
+    holding: dict[str, set[str]] = {}
+    for f in sorted(dataset.rglob("*.parquet")):
+        for icao in set(pq.read_table(f, columns=["icao24"]).column("icao24").to_pylist()):
+            holding.setdefault(icao, set()).add(str(f))
+    named = {row.icao24: set(row.file.split(" + ")) for row in local.flights_table.itertuples()}
+    assert named == holding
+    assert sum(len(v) > 1 for v in holding.values()) >= 2  # flights that span files are there
+    for row in local.approaches.itertuples():
+        assert set(row.file.split(" + ")) == holding[row.icao24]
+
+
 def test_verdicts_equal_each_flight_judged_from_its_own_file(local, flights, opts, tmp_path):
     """The dataset run and `specmon check DIR` on one file per flight give the same rows."""
     folder = tmp_path / "files"
