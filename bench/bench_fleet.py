@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/bench_fleet.py                       # 100,000 approaches, baseline, Dask, CSV
     .venv/bin/python bench/bench_fleet.py --approaches 5000 --baseline 1000 --csv-lines 0
+    .venv/bin/python bench/bench_fleet.py --csv-lines 0 --tmp /var/tmp/fleet   # keep the 1.2 GB dataset
 
 Part 1: ``--approaches`` approaches synthesised from the repository's 20 real OpenSky landings
 (bench/fleet_data.py: each copied to another day and hour under its own icao24, 1000 flights a
