@@ -144,7 +144,8 @@ def work_loop(seeds: list[int]) -> dict:
             cpu, wall = time.process_time() - c0, time.perf_counter() - w0
             t3 = table3(res.trace)
             out["runs"].append({"label": "vision + h_baro" if baro else "vision", "seed": seed, "wall_s": wall,
-                                "cpu_s": cpu, "sim_s": res.sim_s, "frames": src.frames, "stop": res.stop_reason,
+                                "cpu_s": cpu, "sim_s": res.sim_s, "frames": src.frames,
+                                "with_pose": src.frames - src.invalid, "stop": res.stop_reason,
                                 "verdicts": {v.id: v.status for v in judge(res.trace)},
                                 "table3": {k: t3[k].tolist() for k in t3.columns}, "digest": trace_digest(res.trace)})
     return out

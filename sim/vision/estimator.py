@@ -10,6 +10,17 @@ from the paper, each measured in bench/bench_vision.py:
   alignment alone, started where the tracker predicts the landmarks, and falls back to
   SIFT when that does not hold.  A frame then costs a third of a SIFT one; the estimates are
   as accurate (on the frames both give a pose) and more frames have one;
+* without a warm start (the hand-over, three frames lost) the runway is looked for where
+  the estimator's prior pose puts it, with a margin for that pose's error, and the
+  features are fitted from that prediction: far out the region the paper's cold start
+  needs (the reference's, widened) was four to ten times larger, and SIFT on it, at the
+  far references' enlargement of 3, cost 110-120 ms a frame against 10-30 ms; a run that
+  starts deviated loses the runway for a hundred frames far out and paid it on each.  The
+  prior can be wrong (a false registration the jump gate let through, drifting: on Table
+  3's nominal run with seed 3 the last good pose was 39 m low, the runway never where it
+  put it, and the estimate never came back), so after ``prior_tries`` cold frames in a row
+  without a pose the reference's widened region is searched again, on one cold frame in
+  ``wide_every``;
 * poses refused as jumps that agree with each other for ``reacquire_frames`` frames replace
   the pose they were gated against: one false registration accepted far out (11 inliers, x
   21 m short) otherwise made every later frame a "jump" and the estimate never recovered.
@@ -58,6 +69,18 @@ class EstimatorConfig:
     # KARB 06, beyond about 400 m) the alignment alone left x twice as far off (10 m against
     # 5 m at 600-800 m), its scale barely constrained, each tracked frame inheriting the last
     track_min_side_px: int = 64
+    # without a warm start the runway is looked for, and the features fitted, where the pose
+    # expected puts it (the prior carried to the predicted distance), this many pixels off
+    # at most beyond the localiser's margin: the instruments' pose at the hand-over (AHRS yaw
+    # 1° RMS, roll and pitch 0.5°, sim/instruments.py: 3° is 29 px at the default camera's
+    # 554 px focal length), then the last good pose (measured within 8 px after 30 lost frames)
+    prior_px: tuple[float, float] = (30.0, 10.0)
+    # ... for this many cold frames in a row; then the reference's widened region on one
+    # cold frame in ``wide_every`` (the prior's on the others: from a wrong prior the
+    # runway is back within that many frames; a run off the path, where neither region
+    # registers far out for a hundred frames, pays the widened search on a few of them)
+    prior_tries: int = 5
+    wide_every: int = 4
 
 
 @dataclass(frozen=True)
@@ -99,6 +122,7 @@ class VisionEstimator:
         self.candidate: tuple[Pose, float, int] | None = None  # refused pose, its x_hint, frames agreeing
         self.ref_index = -1  # of the last good frame
         self.since_sift = 0  # frames tracked since the last SIFT registration
+        self.cold_misses = 0  # cold frames in a row without a pose
 
     def _tracked(self, image: Frame, t: float, x_hint: float | None) -> Registration | None:
         """The frame registered by intensities alone from the tracker's prediction, when the
@@ -125,6 +149,26 @@ class VisionEstimator:
             return None
         return reg
 
+    def _expected(self, x_hint: float | None) -> tuple[np.ndarray, float] | None:
+        """Without a warm start: the ground homography of the pose expected and how many
+        pixels it may be off; None with a warm start, no prior, or when the widened region is due.
+
+        The pose expected is the track of refused poses when there is one (the runway was
+        seen there: a wrong prior is left for it), else the prior, carried to ``x_hint``."""
+        beyond = self.cold_misses - self.cfg.prior_tries
+        if self.h_ground is not None or self.prior is None or (beyond >= 0 and beyond % self.cfg.wide_every == 0):
+            return None
+        hint = x_hint if x_hint is not None and math.isfinite(x_hint) else None
+        if self.candidate is not None:
+            seen, seen_hint, _ = self.candidate
+            expected = seen if hint is None else seen.with_(x=seen.x + hint - seen_hint)
+            px = self.cfg.prior_px[1]
+        else:
+            expected = self.prior if hint is None else self.prior.with_(x=hint)
+            px = self.cfg.prior_px[0 if self.ref_index < 0 else 1]
+        # K [r1 r2 t]: its third coordinate is the depth, as the localiser's clipping needs
+        return self.camera.ground_homography(expected), px
+
     def _another_track(self, pose: Pose, x_hint: float | None) -> bool:
         """Whether ``pose``, refused as a jump, continues the refused poses before it (carried
         forward by the change of the predicted distance) for ``reacquire_frames`` frames."""
@@ -137,8 +181,9 @@ class VisionEstimator:
         self.candidate = (pose, hint, n)
         return n >= self.cfg.reacquire_frames
 
-    def _fail(self, t: float, reason: str) -> Estimate:
+    def _fail(self, t: float, reason: str, cold: bool = False) -> Estimate:
         self.lost += 1
+        self.cold_misses += cold
         if self.lost >= self.cfg.lost_frames_cold:
             # drop the warm start, keep the last good pose: it still gates (more loosely) what comes next
             self.h_ground = None
@@ -164,20 +209,23 @@ class VisionEstimator:
         rcfg = self.cfg.register
         reg = self._tracked(image, t, x_hint)
         tracked = reg is not None
+        cold = False  # searched without a warm start
         if reg is None:
             self.since_sift = 0
             ref = self.stack[self.best]
-            roi = self.localiser.locate(image, ref, self.h_ground)
+            cold = self.h_ground is None
+            expected = self._expected(x_hint)
+            roi = self.localiser.locate(image, ref, self.h_ground, expected)
             if roi is None:
-                return self._fail(t, "runway not in view")
+                return self._fail(t, "runway not in view", cold)
             pts, desc = detect(image, roi, self.stack.config.features, ref.scale)
-            reg = register(self.stack, self.best, pts, desc, self.h_ground, rcfg)
+            reg = register(self.stack, self.best, pts, desc, self.h_ground if expected is None else expected[0], rcfg)
             if reg is None and rcfg.ecc_fallback and self.h_ground is not None:
                 strict = replace(rcfg, ecc_min_correlation=rcfg.ecc_fallback_min_correlation)
                 reg = track_ecc(self.stack, self.best, image, self.h_ground, strict)
                 tracked = reg is not None
             if reg is None:
-                return self._fail(t, "runway not found")
+                return self._fail(t, "runway not found", cold)
             if rcfg.refine and not tracked:
                 reg = refine_ecc(reg, self.stack[reg.ref_index], image, rcfg)
         else:
@@ -188,13 +236,13 @@ class VisionEstimator:
         world = self.stack.landmarks_w[ref.landmark_set]
         pose = solve_pose(self.camera, world, pixels, self.cfg.pose, self.prior)
         if pose is None or not _plausible(pose):
-            return self._fail(t, "no plausible pose")
+            return self._fail(t, "no plausible pose", cold)
         expected = self.prior
         if expected is not None and x_hint is not None and math.isfinite(x_hint):
             expected = expected.with_(x=x_hint)
         if expected is not None and _jumped(pose, expected, self.cfg, min(1.0 + 0.25 * self.lost, 3.0)):
             if not self._another_track(pose, x_hint):
-                return self._fail(t, "pose jump")
+                return self._fail(t, "pose jump", cold)
             # the new track: the reference index may have to go back to it
             self.best = max(0, self.stack.nearest(pose.x) - 1)
         self.candidate = None
@@ -208,7 +256,7 @@ class VisionEstimator:
         # references have more features); never keep an index past the reference nearest
         # to the estimated distance
         self.best = max(self.best, min(reg.ref_index, self.stack.nearest(pose.x)))
-        self.h_ground, self.prior, self.lost = reg.h_frame_ground, vision_pose, 0
+        self.h_ground, self.prior, self.lost, self.cold_misses = reg.h_frame_ground, vision_pose, 0, 0
         self.ref_index = reg.ref_index
         # a frame registered by intensities alone counts its correlation, a SIFT one its inliers
         support = reg.correlation if tracked else min(1.0, reg.inliers / 30.0)

@@ -5,8 +5,10 @@ default stage predicts the box from the previous estimate: the reference's runwa
 carried into this frame by the previous frame's ground homography (the runway moves little
 between frames at 30 Hz).  On a cold start (first frame, after a loss) it takes the
 reference's own region with a wide margin, which holds while the aircraft is near the
-approach path.  Any object with ``locate(...)`` can replace it (a detector trained on
-rendered frames, say).
+approach path; when the estimator has a pose to start from (the instruments' pose at the
+hand-over, the last good pose after a loss) it predicts the region from that pose instead,
+with a margin for its attitude error.  Any object with ``locate(...)`` can replace it (a
+detector trained on rendered frames, say).
 """
 
 from __future__ import annotations
@@ -23,8 +25,12 @@ Roi = tuple[int, int, int, int]
 
 
 class Localiser(Protocol):
-    def locate(self, image: Frame, ref: Reference, h_ground_prev: np.ndarray | None) -> Roi | None:
-        """Region of the frame (x0, y0, x1, y1) that holds the runway, or None if it is not in view."""
+    def locate(self, image: Frame, ref: Reference, h_ground_prev: np.ndarray | None,
+               prior: tuple[np.ndarray, float] | None = None) -> Roi | None:
+        """Region of the frame (x0, y0, x1, y1) that holds the runway, or None if it is not in view.
+
+        ``h_ground_prev``: the last frame's ground homography (the warm start); without it,
+        ``prior``: the ground homography of the pose expected and how many pixels it may be off."""
 
 
 def _bbox(pts: np.ndarray, margin: float, size: tuple[int, int]) -> Roi | None:
@@ -44,10 +50,17 @@ class PredictedLocaliser:
     cold_margin_px: float = 60.0
     cold_grow: float = 0.5  # the cold region grows by this fraction of its size on each side
 
-    def locate(self, image: Frame, ref: Reference, h_ground_prev: np.ndarray | None) -> Roi | None:
+    def locate(self, image: Frame, ref: Reference, h_ground_prev: np.ndarray | None,
+               prior: tuple[np.ndarray, float] | None = None) -> Roi | None:
         size = (image.shape[1], image.shape[0])
         x0, y0, x1, y1 = ref.roi
         box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
+        if h_ground_prev is None and prior is not None:
+            # far out the cold region is four to ten times this one's area, and SIFT on it (at
+            # the reference's enlargement of 3) cost 110-120 ms a frame against 10-30 ms
+            poly = project_clipped(prior[0], ref.region_w[:, :2])
+            if poly is not None:
+                return _bbox(poly, max(self.margin_px, ref.margin_px) + prior[1], size)
         if h_ground_prev is None:
             grow = self.cold_grow * max(x1 - x0, y1 - y0) + self.cold_margin_px
             return _bbox(box, grow, size)

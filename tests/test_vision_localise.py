@@ -1,0 +1,80 @@
+"""Rough localisation: where the estimator looks for the runway without a warm start."""
+
+import numpy as np
+
+from specmon.sim.camera import Camera
+from specmon.sim.camera.scene import visible_polygon
+from specmon.sim.vision.estimator import EstimatorConfig, VisionEstimator
+from specmon.sim.vision.localise import PredictedLocaliser
+
+from vision_fixtures import perturbed, scene, small_stack
+
+
+def _area(roi):
+    return (roi[2] - roi[0]) * (roi[3] - roi[1])
+
+
+def _contains(roi, poly):
+    return bool(np.all(poly.min(axis=0) >= roi[:2]) and np.all(poly.max(axis=0) <= roi[2:]))
+
+
+def _overlaps(roi, poly):
+    return bool(np.all(poly.max(axis=0) > roi[:2]) and np.all(poly.min(axis=0) < roi[2:]))
+
+
+def test_the_region_from_a_prior_pose_holds_the_runway_and_is_smaller_than_the_cold_one():
+    stack, cam, sc = small_stack(), Camera(), scene()
+    for x, t in ((300.0, 3.0), (250.0, 9.0), (120.0, 5.0)):
+        pose = perturbed(x, t)
+        view = sc.view(cam, pose)
+        ref = stack[max(0, stack.nearest(x) - 1)]
+        # a hand-over prior as the instruments give it: the AHRS 1° off in yaw, 0.5° in pitch
+        # and roll, the GNSS 2 m off, the barometer 1.5 m
+        prior = pose.with_(x=x + 2.0, y=pose.y - 2.0, h=pose.h + 1.5, phi=pose.phi + 0.5,
+                           theta=pose.theta - 0.5, psi=pose.psi + 1.0)
+        loc = PredictedLocaliser()
+        cold = loc.locate(view, ref, None)
+        predicted = loc.locate(view, ref, None, (cam.ground_homography(prior), 30.0))
+        truth = visible_polygon(cam, pose, ref.region_w)
+        assert _contains(predicted, truth), (x, predicted, truth)
+        assert _area(predicted) < 0.6 * _area(cold), (x, predicted, cold)
+
+
+def test_the_first_frame_after_the_hand_over_gives_a_pose_from_an_instruments_prior():
+    stack, cam, sc = small_stack(), Camera(), scene()
+    pose = perturbed(300.0, 3.0)
+    prior = pose.with_(x=302.0, y=pose.y - 2.0, h=pose.h + 1.5, theta=pose.theta - 0.5, psi=pose.psi + 1.0)
+    est = VisionEstimator(stack, cam)
+    est.reset(prior=prior)
+    e = est.process(sc.view(cam, pose), 0.0, None, x_hint=prior.x)
+    assert e.valid, e.reason
+    assert abs(e.pose.x - pose.x) < 5.0 and abs(e.pose.y - pose.y) < 0.5 and abs(e.pose.psi - pose.psi) < 0.2
+
+
+def test_a_wrong_prior_is_given_up_for_the_widened_search():
+    # Table 3's nominal run with seed 3: a false registration drifted the last good pose
+    # 39 m low, the runway was never where that pose put it, and the estimate never came back
+    stack, cam, sc = small_stack(), Camera(), scene()
+    truth = [perturbed(300.0 - 1.7 * i, 3.0 + i / 30.0) for i in range(40)]
+    # a prior as wrong (here 12° in yaw): the region it predicts misses the runway
+    wrong = truth[0].with_(psi=truth[0].psi + 12.0)
+    ref = stack[max(0, stack.nearest(truth[0].x) - 1)]
+    missed = PredictedLocaliser().locate(sc.view(cam, truth[0]), ref, None, (cam.ground_homography(wrong), EstimatorConfig().prior_px[0]))
+    runway = visible_polygon(cam, truth[0], ref.region_w)
+    assert missed is None or not _overlaps(missed, runway), (missed, runway)
+
+    def first_good(est):
+        est.reset(prior=wrong)
+        for i, pose in enumerate(truth):
+            e = est.process(sc.view(cam, pose), i / 30.0, None, x_hint=pose.x)
+            if e.valid:
+                return i, e.pose, pose
+        return None
+
+    found = first_good(VisionEstimator(stack, cam))
+    assert found is not None
+    i, got, want = found
+    assert i < 12, i
+    assert abs(got.x - want.x) < 5.0 and abs(got.y - want.y) < 0.5 and abs(got.h - want.h) < 1.0
+    # searched from the wrong prior alone, it is not found at all
+    assert first_good(VisionEstimator(stack, cam, EstimatorConfig(prior_tries=10**6))) is None
