@@ -65,6 +65,11 @@ class Reference:
     template_scale: float
     template_roi: tuple[int, int, int, int]
 
+    @cached_property
+    def ground_h_inv(self) -> np.ndarray:
+        """pixel -> ground (N, E, 1): every registration with a warm start composes it"""
+        return np.linalg.inv(self.ground_h)
+
 
 @dataclass(frozen=True)
 class ReferenceStack:

@@ -76,7 +76,8 @@ def orient(h: np.ndarray, pts: np.ndarray) -> np.ndarray:
     the sign is what says whether a ground point is in front of the camera."""
     h = h / np.linalg.norm(h)
     w = pts @ h[2, :2] + h[2, 2]
-    return -h if np.median(w) < 0 else h
+    # the median's sign, without sorting (np.median was a tenth of a registration's cost)
+    return -h if 2 * np.count_nonzero(w < 0) > len(w) else h
 
 
 def _transfer(h: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -138,7 +139,7 @@ def _matched(ref: Reference, pts: np.ndarray, desc: np.ndarray, cfg: RegisterCon
 
 def _fitted(ref: Reference, matched, h_ground_prev: np.ndarray | None, cfg: RegisterConfig) -> Registration | None:
     pairs, src, dst = matched
-    h0 = None if h_ground_prev is None else h_ground_prev @ np.linalg.inv(ref.ground_h)
+    h0 = None if h_ground_prev is None else h_ground_prev @ ref.ground_h_inv
     h, keep = fit_homography(src, dst, h0, cfg)
     if h is None or keep.sum() < cfg.min_inliers:
         return None
@@ -196,7 +197,7 @@ def track_ecc(stack: ReferenceStack, best: int, frame: np.ndarray | Frame, h_gro
     """Registration by intensities alone, from the previous frame's homography: the fallback
     when too few SIFT features match (blur, fog, noise), where direct alignment still holds."""
     ref = stack[best]
-    h0 = orient(h_ground_prev @ np.linalg.inv(ref.ground_h), ref.points if len(ref.points) else ref.region_w[:, :2])
+    h0 = orient(h_ground_prev @ ref.ground_h_inv, ref.points if len(ref.points) else ref.region_w[:, :2])
     return align_from(ref, h0, frame, cfg)
 
 
@@ -236,12 +237,18 @@ def ecc(reg: Registration, ref: Reference, frame: np.ndarray | Frame, cfg: Regis
     found = align(tpl, img, w0 / w0[2, 2], cfg.ecc_iterations, cfg.ecc_eps_px)
     if found is None or not np.isfinite(found.correlation) or found.correlation < cfg.ecc_min_correlation:
         return reg, False
-    h = orient(np.linalg.inv(f) @ found.warp @ np.linalg.inv(c), ref.points)
+    h = orient(_inv_scaling(f) @ found.warp @ _inv_scaling(c), ref.points)
     moved = np.abs(_transfer(h, ref.landmarks_px) - _transfer(reg.h_frame_ref, ref.landmarks_px)).max()
     if moved > 4.0 * cfg.guide_px:  # the alignment ran off to a different one
         return reg, False
     hg = orient(h @ ref.ground_h, ref.region_w[:, :2])
     return Registration(reg.ref_index, h, hg, reg.inliers, reg.matches, reg.rms_px, found.correlation), True
+
+
+def _inv_scaling(m: np.ndarray) -> np.ndarray:
+    """Inverse of [[s, 0, a], [0, s, b], [0, 0, 1]], written out (np.linalg.inv is slower on 3 x 3)."""
+    s = 1.0 / m[0, 0]
+    return np.array([[s, 0.0, -m[0, 2] * s], [0.0, s, -m[1, 2] * s], [0.0, 0.0, 1.0]])
 
 
 def landmarks_in_frame(reg: Registration, ref: Reference) -> np.ndarray:
