@@ -69,6 +69,8 @@ class EstimatorConfig:
     # KARB 06, beyond about 400 m) the alignment alone left x twice as far off (10 m against
     # 5 m at 600-800 m), its scale barely constrained, each tracked frame inheriting the last
     track_min_side_px: int = 64
+    # ... there SIFT on one frame in this many (1: on every frame)
+    sift_every_far: int = 2
     # without a warm start the runway is looked for, and the features fitted, where the pose
     # expected puts it (the prior carried to the predicted distance), this many pixels off
     # at most beyond the localiser's margin: the instruments' pose at the hand-over (AHRS yaw
@@ -130,11 +132,12 @@ class VisionEstimator:
         import cv2
 
         cfg = self.cfg
-        if (cfg.sift_every <= 1 or self.since_sift >= cfg.sift_every - 1 or self.lost or self.h_ground is None
-                or self.ref_index < 0):
+        if self.lost or self.h_ground is None or self.ref_index < 0:
             return None
         ref = self.stack[max(self.ref_index, self.best)]
-        if max(ref.roi[2] - ref.roi[0], ref.roi[3] - ref.roi[1]) < cfg.track_min_side_px:
+        small = max(ref.roi[2] - ref.roi[0], ref.roi[3] - ref.roi[1]) < cfg.track_min_side_px
+        every = cfg.sift_every_far if small else cfg.sift_every
+        if every <= 1 or self.since_sift >= every - 1:
             return None
         predicted = self.tracker.predict(t, ref.landmark_set)
         if predicted is None or len(predicted) != len(ref.landmarks_px):
