@@ -9,7 +9,10 @@ from the paper, each measured in bench/bench_vision.py:
   tracked and the runway is large in the image, a frame is registered by the intensity
   alignment alone, started where the tracker predicts the landmarks, and falls back to
   SIFT when that does not hold.  A frame then costs a third of a SIFT one; the estimates are
-  as accurate (on the frames both give a pose) and more frames have one;
+  as accurate (on the frames both give a pose) and more frames have one.  Far out, where
+  the runway is small, one frame in ``sift_every_far`` (2) is SIFT's: tracked for longer the
+  scale drifts (x twice as far off at 600-800 m with one in five), tracked from SIFT's last
+  frame it costs Table 3 a few per cent on x and halves the far frames' SIFT;
 * without a warm start (the hand-over, three frames lost) the runway is looked for where
   the estimator's prior pose puts it, with a margin for that pose's error, and the
   features are fitted from that prediction: far out the region the paper's cold start
