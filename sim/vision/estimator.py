@@ -22,8 +22,9 @@ from the paper, each measured in bench/bench_vision.py:
   prior can be wrong (a false registration the jump gate let through, drifting: on Table
   3's nominal run with seed 3 the last good pose was 39 m low, the runway never where it
   put it, and the estimate never came back), so after ``prior_tries`` cold frames in a row
-  without a pose the reference's widened region is searched again, on one cold frame in
-  ``wide_every``;
+  without a pose the reference's widened region is searched again, then again after 4, 8,
+  16, 16, ... more (``wide_gap``): it costs 130-160 ms a frame far out and, where the far
+  runway is too small to register, it finds no more than the prior's region;
 * poses refused as jumps that agree with each other for ``reacquire_frames`` frames replace
   the pose they were gated against: one false registration accepted far out (11 inliers, x
   21 m short) otherwise made every later frame a "jump" and the estimate never recovered.
@@ -81,11 +82,12 @@ class EstimatorConfig:
     # 554 px focal length), then the last good pose (measured within 8 px after 30 lost frames)
     prior_px: tuple[float, float] = (30.0, 10.0)
     # ... for this many cold frames in a row; then the reference's widened region on one
-    # cold frame in ``wide_every`` (the prior's on the others: from a wrong prior the
-    # runway is back within that many frames; a run off the path, where neither region
-    # registers far out for a hundred frames, pays the widened search on a few of them)
+    # cold frame, again after wide_gap[0] more, the gap doubling up to wide_gap[1] (the
+    # prior's region on the others): from a wrong prior the runway is back at the first
+    # widened search; where neither region registers (far out at the hand-over, a run off
+    # the path: a hundred frames) the widened search is paid on a few frames, not a quarter
     prior_tries: int = 5
-    wide_every: int = 4
+    wide_gap: tuple[int, int] = (4, 16)
 
 
 @dataclass(frozen=True)
@@ -128,6 +130,7 @@ class VisionEstimator:
         self.ref_index = -1  # of the last good frame
         self.since_sift = 0  # frames tracked since the last SIFT registration
         self.cold_misses = 0  # cold frames in a row without a pose
+        self.wide_at, self.wide_gap = self.cfg.prior_tries, self.cfg.wide_gap[0]  # the next widened search
 
     def _tracked(self, image: Frame, t: float, x_hint: float | None) -> Registration | None:
         """The frame registered by intensities alone from the tracker's prediction, when the
@@ -161,8 +164,7 @@ class VisionEstimator:
 
         The pose expected is the track of refused poses when there is one (the runway was
         seen there: a wrong prior is left for it), else the prior, carried to ``x_hint``."""
-        beyond = self.cold_misses - self.cfg.prior_tries
-        if self.h_ground is not None or self.prior is None or (beyond >= 0 and beyond % self.cfg.wide_every == 0):
+        if self.h_ground is not None or self.prior is None or self.cold_misses >= self.wide_at:
             return None
         hint = x_hint if x_hint is not None and math.isfinite(x_hint) else None
         if self.candidate is not None:
@@ -221,6 +223,9 @@ class VisionEstimator:
             ref = self.stack[self.best]
             cold = self.h_ground is None
             expected = self._expected(x_hint)
+            if cold and expected is None and self.prior is not None:  # the widened search: when next
+                self.wide_at, self.wide_gap = self.cold_misses + self.wide_gap, min(2 * self.wide_gap,
+                                                                                    self.cfg.wide_gap[1])
             roi = self.localiser.locate(image, ref, self.h_ground, expected)
             if roi is None:
                 return self._fail(t, "runway not in view", cold)
@@ -263,6 +268,7 @@ class VisionEstimator:
         # to the estimated distance
         self.best = max(self.best, min(reg.ref_index, self.stack.nearest(pose.x)))
         self.h_ground, self.prior, self.lost, self.cold_misses = reg.h_frame_ground, vision_pose, 0, 0
+        self.wide_at, self.wide_gap = self.cfg.prior_tries, self.cfg.wide_gap[0]
         self.ref_index = reg.ref_index
         # a frame registered by intensities alone counts its correlation, a SIFT one its inliers
         support = reg.correlation if tracked else min(1.0, reg.inliers / 30.0)
