@@ -78,3 +78,21 @@ def test_a_wrong_prior_is_given_up_for_the_widened_search():
     assert abs(got.x - want.x) < 5.0 and abs(got.y - want.y) < 0.5 and abs(got.h - want.h) < 1.0
     # searched from the wrong prior alone, it is not found at all
     assert first_good(VisionEstimator(stack, cam, EstimatorConfig(prior_tries=10**6))) is None
+
+
+def test_the_widened_search_backs_off_while_nothing_registers():
+    # a stretch without the runway (here the camera looks 40° away from it): the widened
+    # region (130-160 ms a frame far out) after 5 cold frames, then after 4, 8, 16, 16 more
+    stack, cam, sc = small_stack(), Camera(), scene()
+    searched = []
+
+    class Spy(PredictedLocaliser):
+        def locate(self, image, ref, h_ground_prev, prior=None):
+            searched.append(prior is None)
+            return super().locate(image, ref, h_ground_prev, prior)
+
+    est = VisionEstimator(stack, cam, localiser=Spy())
+    away = [perturbed(300.0 - 1.7 * i, 3.0).with_(psi=40.0) for i in range(60)]
+    est.reset(prior=away[0].with_(psi=0.0))
+    assert not any(est.process(sc.view(cam, p), i / 30.0, None, x_hint=p.x).valid for i, p in enumerate(away))
+    assert [i for i, wide in enumerate(searched) if wide] == [5, 9, 17, 33, 49]

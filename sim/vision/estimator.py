@@ -85,7 +85,7 @@ class EstimatorConfig:
     # cold frame, again after wide_gap[0] more, the gap doubling up to wide_gap[1] (the
     # prior's region on the others): from a wrong prior the runway is back at the first
     # widened search; where neither region registers (far out at the hand-over, a run off
-    # the path: a hundred frames) the widened search is paid on a few frames, not a quarter
+    # the path: a hundred frames) the widened search is paid on a few of them
     prior_tries: int = 5
     wide_gap: tuple[int, int] = (4, 16)
 
