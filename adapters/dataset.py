@@ -41,12 +41,14 @@ from specmon import signals as S
 from specmon.errors import InputError
 from specmon.fleet import Batch, FlightCutter
 
-from ._common import GZIP_MAGIC, Column, check_units, si_columns
+from ._common import GZIP_MAGIC, Column, check_units, content_end, si_columns
 from .opensky import CONVENTIONS, PARQUET_MAGIC, TEXT, convention
 
 DATASET_SUFFIXES = (".parquet", ".pq", ".csv", ".csv.gz")
 BATCH_ROWS = 65_536  # rows per batch: a few MB of columns whatever the file's size
-CSV_BLOCK_BYTES = 4 << 20  # bytes per CSV block (pyarrow's default is 1 MB)
+# bytes per CSV block, pyarrow's default: its streaming reader's memory peaks at about 37 blocks
+# (measured: 148 MB with 4 MB blocks, 37 MB with 1 MB ones, on the 2 million line bench file)
+CSV_BLOCK_BYTES = 1 << 20
 _GLOB = re.compile(r"[*?\[]")
 
 
@@ -354,33 +356,41 @@ def _csv_pieces(ds: Dataset) -> list[Piece]:
 
 
 def _csv_damage(path: str, exc: Exception, line: int, ds: Dataset | None) -> str | None:
-    """Why pyarrow stopped: binary garbage after the valid text (a file preallocated or cut by
-    a crash: the valid part is read, the rest named), or a value that is not a number or a
-    time (an InputError naming the line, from the slower converters that know the line)."""
+    """Why pyarrow stopped: padding after the valid text (a file preallocated or cut by a
+    crash: the valid part is read, the padding named, as the per-file reader does); binary
+    data anywhere else (an InputError naming its byte and line: what follows it is not
+    dropped in silence); or a value that is not a number or a time (an InputError naming the
+    line, from the slower converters that know the line)."""
     message = str(exc)
     nul = _first_nul(path)
     if nul is not None:
-        size = Path(path).stat().st_size
-        return (f"{path}: binary data (NUL bytes) from byte {nul} to the end ({(size - nul) / 1e6:.0f} MB), "
+        offset, nul_line = nul
+        with open(path, "rb") as fh:
+            end, size, pad = content_end(fh)
+        if offset < end:
+            raise InputError(f"binary data (a NUL byte) at byte {offset}", path, f"line {nul_line}")
+        return (f"{path}: {size - end} bytes of 0x{pad:02x} padding at the end (bytes {end}-{size - 1}), "
                 f"after line {line - 1}: not read")
     if "conversion error" in message and ds is not None:
         _locate_bad_value(path, ds)
     return None
 
 
-def _first_nul(path: str, chunk: int = 16 << 20) -> int | None:
+def _first_nul(path: str, chunk: int = 16 << 20) -> tuple[int, int] | None:
+    """(byte offset, line) of the file's first NUL byte, if any."""
     if _is_gzip(path):
         return None
     with open(path, "rb") as fh:
-        pos = 0
+        pos, lines = 0, 1
         while True:
             data = fh.read(chunk)
             if not data:
                 return None
             k = data.find(b"\x00")
             if k >= 0:
-                return pos + k
+                return pos + k, lines + data.count(b"\n", 0, k)
             pos += len(data)
+            lines += data.count(b"\n")
 
 
 def _locate_bad_value(path: str, ds: Dataset) -> None:

@@ -215,7 +215,7 @@ def part2(lines: int, nul_gb: float, tmp: Path, judge: bool = True) -> None:
             for _ in range(int(nul_gb * 16)):
                 fh.write(zeros)
         m = run_measured([PY, "-m", "specmon", "check", str(small), "--aircraft", "A320", "--jobs", "1"])
-        warn = [line for line in m.cp.stdout.splitlines() if "NUL" in line]
+        warn = [line for line in m.cp.stdout.splitlines() if "padding" in line]
         print(f"  a valid CSV (20 flights) followed by {nul_gb:g} GB of NUL bytes: {m.wall:.1f} s ({m.loads}), "
               f"peak {m.peak:.0f} MB, exit {m.cp.returncode}; {warn[0].strip() if warn else 'no warning printed'}")
 

@@ -276,8 +276,23 @@ def _executor(scheduler: str | None, jobs: int | None, opts: CheckOptions):
     if workers <= 1:
         pool = _Inline()
     else:
-        pool = ProcessPoolExecutor(max_workers=workers)
+        pool = _started_pool(workers)
     return (lambda fn, traces, hints: pool.submit(fn, traces, opts, hints)), pool.shutdown, workers
+
+
+def _started_pool(workers: int) -> ProcessPoolExecutor:
+    """Local worker processes, forked now, before any data is read: they share this process's
+    libraries and runway table page for page, and not the reader's buffers.  Forked at the
+    first task instead (ProcessPoolExecutor's way), each worker held a copy of what the parent
+    had read by then: 2 million CSV lines took 704 MB (PSS) with two workers, 417 MB forked
+    early (bench/bench_fleet.py, part 2)."""
+    from . import checker, results_table  # noqa: F401  (imported once, shared by the workers)
+    from .runways import RunwayDatabase
+
+    RunwayDatabase.bundled()
+    pool = ProcessPoolExecutor(max_workers=workers)
+    pool.submit(int).result()  # a fork-started pool starts all its workers at the first task
+    return pool
 
 
 def _workers(client) -> int:
@@ -289,7 +304,7 @@ def _workers(client) -> int:
 
 def check_dataset(paths: list[str], opts: CheckOptions, results: str | Path | None = None,
                   scheduler=None, jobs: int | None = None, on_progress=None,
-                  batch_flights: int = 64) -> Results:
+                  batch_flights: int = 16) -> Results:
     """Stream a dataset (see :mod:`specmon.adapters.dataset`), cut it into flights, judge them
     on local processes or a Dask cluster, and write the results table (or keep it in memory)."""
     from .adapters.dataset import Dataset, dataset_files, flight_check

@@ -251,7 +251,28 @@ def test_a_csv_followed_by_nul_bytes_is_read_as_far_as_it_is_text(flights, opts,
         fh.write(b"\x00" * (8 << 20))
     res = api.check_dataset([str(path)], opts, jobs=1)
     assert len(res.flights_table) == 3
-    assert any("(NUL bytes) from byte 1" in f and "not read" in f for f in res.findings)
+    size = path.stat().st_size
+    assert any(f"{8 << 20} bytes of 0x00 padding at the end (bytes {size - (8 << 20)}-{size - 1})" in f
+               and "not read" in f for f in res.findings)
+
+
+@pytest.mark.parametrize("where", ["middle", "end"])
+def test_binary_data_in_a_streamed_csv_is_an_error_naming_its_byte_and_line(flights, opts, tmp_path, where):
+    """Garbage that is not padding (a NUL among random bytes) is not taken for the end of the
+    data: what follows it would be dropped without a word.  The per-file reader says the same."""
+    path = tmp_path / "states.csv"
+    part = flights[flights["icao24"].isin(sorted(flights["icao24"].unique())[:3])].copy()
+    part["timestamp"] = part["timestamp"].dt.strftime("%Y-%m-%dT%H:%M:%SZ")
+    text = part.to_csv(index=False).encode()
+    lines = text.split(b"\n")
+    cut = len(lines) // 2 if where == "middle" else len(lines) - 1
+    head = b"\n".join(lines[:cut]) + b"\n"
+    garbage = bytes(np.random.default_rng(3).integers(1, 256, 4096, dtype=np.uint8)) + b"\x00" + b"\x07" * 100
+    path.write_bytes(head + garbage + (b"\n" + b"\n".join(lines[cut:]) if where == "middle" else b""))
+    with pytest.raises(InputError) as err:
+        api.check_dataset([str(path)], opts, jobs=1)
+    line = head.count(b"\n") + 1 + garbage[:4096].count(b"\n")
+    assert err.value.one_line() == f"{path}:line {line}: binary data (a NUL byte) at byte {len(head) + 4096}"
 
 
 def test_a_flight_without_its_own_datum_is_judged_once_at_the_windows_it_reports(opts):
