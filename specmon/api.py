@@ -182,18 +182,16 @@ def _check_files(paths: list[str], opts: CheckOptions, jobs: int | None) -> Resu
 
 
 def _from_flights(flights: list[FlightResult], opts: CheckOptions) -> Results:
-    ids = spec_ids(opts.spec)
-    sink = MemorySink()
+    sink = MemorySink(spec_ids(opts.spec))
     for k, r in enumerate(flights):
         flight_id = f"{r.label}-{k}"
-        sink.approaches.extend(approach_rows(r, flight_id))
-        sink.flights.append({"flight_id": flight_id, "file": r.source, "icao24": r.aircraft.get("icao24"),
+        sink.add(approach_rows(r, flight_id), {"flight_id": flight_id, "file": r.source, "icao24": r.aircraft.get("icao24"),
                              "callsign": r.aircraft.get("callsign"), "operator": None,
                              "aircraft_type": r.aircraft.get("type"), "t_first": math.nan, "t_last": math.nan,
                              "samples": 0, "approaches": len(r.approaches), "not_judged": 0 if r.judged else 1,
                              "no_approach": bool(r.error and "approaches no runway" in r.error),
                              "error": r.error, "notes": None})
-    approaches, table = sink.tables(ids)
+    approaches, table = sink.tables()
     return Results(approaches, table, opts.spec, flights)
 
 
@@ -224,15 +222,14 @@ def _check_frames(frames: list, opts: CheckOptions) -> Results:
                 no_approach = isinstance(exc, NoApproachError)
             rows.append((f.meta["flight_id"], f, r, no_approach))
     resolved = [r for _, _, r, _ in rows if r.judged and not needs_datum(r)]
-    sink = MemorySink()
+    sink = MemorySink(spec_ids(opts.spec))
     for flight_id, trace, r, no_approach in rows:
         hint = datum_hint(r, resolved) if r.judged and needs_datum(r) else None
         if hint is not None:
             r = check_trace(trace, replace(opts, datum_hint=hint))
         flights.append(r)
-        sink.approaches.extend(approach_rows(r, flight_id, trace))
-        sink.flights.append(flight_row(flight_id, trace, r, no_approach))
-    approaches, table = sink.tables(spec_ids(opts.spec))
+        sink.add(approach_rows(r, flight_id, trace), flight_row(flight_id, trace, r, no_approach))
+    approaches, table = sink.tables()
     return Results(approaches, table, opts.spec, flights)
 
 
@@ -314,7 +311,7 @@ def check_dataset(paths: list[str], opts: CheckOptions, results: str | Path | No
     cutter = FlightCutter(ds.files, meta={"convention": ds.convention}, check=flight_check(ds))
     ids = spec_ids(opts.spec)
     info = RunInfo(opts.spec.name, ids, _options_key(opts), list(paths), __version__)
-    sink = ResultsTable(results, info) if results is not None else MemorySink()
+    sink = ResultsTable(results, info) if results is not None else MemorySink(ids)
     done = sink.done()
     lenders = sink.lenders() if done else []
     submit, shutdown, workers = _executor(scheduler, jobs, opts)
@@ -327,7 +324,7 @@ def check_dataset(paths: list[str], opts: CheckOptions, results: str | Path | No
     if results is not None:
         approaches, table = read_results(results), read_results(results, "flights")
     else:
-        approaches, table = sink.tables(ids)
+        approaches, table = sink.tables()
     return Results(approaches, table, opts.spec, None, list(ds.findings), progress,
                    str(results) if results is not None else None)
 

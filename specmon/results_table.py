@@ -239,15 +239,26 @@ class ResultsTable:
 
 
 class MemorySink:
-    """The same rows, kept in memory (the Python API, a dataset checked without --results)."""
+    """The same rows, kept in memory (the Python API, a dataset checked without --results):
+    as typed frames of ``chunk_rows`` rows, because a row held as a dict costs about four
+    times its frame's share (measured: 5.4 MB of dicts, 1.3 MB of frames for 947 flights)."""
 
-    def __init__(self):
-        self.approaches: list[dict] = []
-        self.flights: list[dict] = []
+    def __init__(self, spec_ids: list[str], chunk_rows: int = 2048):
+        self._columns = {"approaches": {**COLUMNS, **spec_columns(spec_ids)}, "flights": FLIGHT_COLUMNS}
+        self._rows: dict[str, list[dict]] = {"approaches": [], "flights": []}
+        self._frames: dict[str, list[pd.DataFrame]] = {"approaches": [], "flights": []}
+        self.chunk_rows = chunk_rows
+
+    def add(self, approaches: list[dict], flight: dict) -> None:
+        self._rows["approaches"].extend(approaches)
+        self._rows["flights"].append(flight)
+        for table, rows in self._rows.items():
+            if len(rows) >= self.chunk_rows:
+                self._frames[table].append(_frame(rows, self._columns[table]))
+                rows.clear()
 
     def write(self, judged) -> None:
-        self.approaches.extend(judged.approaches)
-        self.flights.append(judged.flight)
+        self.add(judged.approaches, judged.flight)
 
     def done(self) -> set[str]:
         return set()
@@ -258,9 +269,13 @@ class MemorySink:
     def close(self) -> None:
         pass
 
-    def tables(self, spec_ids: list[str]) -> tuple[pd.DataFrame, pd.DataFrame]:
-        return (_sorted(_frame(self.approaches, {**COLUMNS, **spec_columns(spec_ids)})),
-                _sorted(_frame(self.flights, FLIGHT_COLUMNS)))
+    def tables(self) -> tuple[pd.DataFrame, pd.DataFrame]:
+        """(approaches, flights), sorted by flight and approach."""
+        out = []
+        for table, rows in self._rows.items():
+            frames = [*self._frames[table], _frame(rows, self._columns[table])]
+            out.append(_sorted(pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]))
+        return out[0], out[1]
 
 
 def _write_parquet(frame: pd.DataFrame, path: Path) -> None:

@@ -212,6 +212,18 @@ def _batch(t, icao, ground=None, watermark=np.inf) -> Batch:
     return Batch(cols, {"icao24": np.asarray(icao, object), "callsign": np.full(n, "AFR1 ", object)}, 0, watermark)
 
 
+def test_results_kept_in_memory_in_chunks_equal_the_results_table(dataset, opts, local, monkeypatch):
+    """Without --results the rows are held as typed frames of a few rows each: put together,
+    they are the results table written to disk, column for column and dtype for dtype."""
+    from specmon import results_table
+
+    monkeypatch.setattr(results_table.MemorySink.__init__, "__defaults__", (7,))  # chunks of 7 rows
+    held = api.check_dataset([str(dataset)], opts, jobs=1)
+    assert len(held.approaches) > 7 and len(held.flights_table) > 7
+    pd.testing.assert_frame_equal(held.approaches, local.approaches)
+    pd.testing.assert_frame_equal(held.flights_table, local.flights_table)
+
+
 def test_cutter_splits_at_gaps_and_long_ground_stays():
     t = np.concatenate([np.arange(0, 100), np.arange(2000, 2100), np.arange(2100, 2100 + GROUND_STAY_S + 300),
                         np.arange(2100 + GROUND_STAY_S + 300, 2100 + GROUND_STAY_S + 400)])
