@@ -206,7 +206,8 @@ def part2(lines: int, nul_gb: float, tmp: Path, judge: bool = True) -> None:
             print(f"  specmon check FILE --quiet --jobs {jobs} (streamed, every flight judged): {m.wall:.0f} s "
                   f"({m.loads}), CPU {m.cpu:.0f} s, peak {m.peak:.0f} MB RSS summed over the processes, "
                   f"{m.peak_pss:.0f} MB PSS, exit {m.cp.returncode}; target under 500 MB: "
-                  f"{'met' if m.peak < 500 else 'NOT met'} (RSS)")
+                  f"{'met' if m.peak_pss < 500 else 'NOT met'} (PSS: the memory the processes take; the "
+                  f"summed RSS counts the pages forked workers share with the parent once per process)")
     if nul_gb > 0:
         small = tmp / "small.csv"
         write_csv(small, 20)
