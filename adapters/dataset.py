@@ -41,7 +41,7 @@ from specmon import signals as S
 from specmon.errors import InputError
 from specmon.fleet import Batch, FlightCutter
 
-from ._common import GZIP_MAGIC, Column, check_units, content_end, si_columns
+from ._common import GZIP_MAGIC, Column, check_units, content_end, padding_finding, si_columns
 from .opensky import CONVENTIONS, PARQUET_MAGIC, TEXT, convention
 
 DATASET_SUFFIXES = (".parquet", ".pq", ".csv", ".csv.gz")
@@ -162,7 +162,7 @@ class Dataset:
     def _csv_batches(self, piece: Piece):
         path = self.files[piece.file]
         line = 2  # the header is line 1 (blank lines, which pyarrow skips, are not counted)
-        reader = _open_csv(path, self.columns, self._wanted(self.columns))
+        reader = _open_csv(path, self.columns, self._wanted(self.columns), findings=self.findings)
         pending = None
         while True:
             try:
@@ -170,11 +170,8 @@ class Dataset:
             except StopIteration:
                 break
             except (OSError, ValueError) as exc:
-                problem = _csv_damage(path, exc, line, self)
-                if problem is None:
-                    raise InputError(f"not a well-formed CSV table: {exc}", path, f"after line {line - 1}") from None
-                self.findings.append(problem)
-                break
+                _raise_damage(path, exc, self)
+                raise InputError(f"not a well-formed CSV table: {exc}", path, f"after line {line - 1}") from None
             frame = b.to_pandas()
             if pending is not None:
                 yield pending + (False,)
@@ -302,7 +299,10 @@ def _is_gzip(path: str) -> bool:
         return fh.read(2) == GZIP_MAGIC
 
 
-def _open_csv(path: str, names: list[str], wanted: list[str], typed: bool = True):
+def _open_csv(path: str, names: list[str], wanted: list[str], typed: bool = True, findings: list[str] | None = None):
+    """pyarrow's streaming reader on the file up to the padding that may end it (a file
+    preallocated, or cut by a crash): the padding is found by a scan backwards, as the
+    per-file reader finds it, never parsed, and named in ``findings``."""
     import pyarrow as pa
     import pyarrow.csv as pcsv
 
@@ -325,7 +325,16 @@ def _open_csv(path: str, names: list[str], wanted: list[str], typed: bool = True
             types[n] = pa.bool_()
         else:
             types[n] = pa.float64()
-    stream = pa.input_stream(path, compression="gzip" if _is_gzip(path) else None)
+    if _is_gzip(path):
+        stream = pa.input_stream(path, compression="gzip")
+    else:
+        with open(path, "rb") as fh:
+            end, size, pad = content_end(fh)
+        if end == 0 and size > 0:
+            raise InputError(f"holds only padding ({size} bytes of 0x{pad:02x}), no data", path)
+        stream = pa.OSFile(path).get_stream(0, end)
+        if end < size and findings is not None:
+            findings.append(f"{path}: {padding_finding(end, size, pad).message}")
     try:
         return pcsv.open_csv(
             stream, read_options=pcsv.ReadOptions(block_size=CSV_BLOCK_BYTES, column_names=names, skip_rows=1),
@@ -335,8 +344,8 @@ def _open_csv(path: str, names: list[str], wanted: list[str], typed: bool = True
                                                 false_values=["False", "false", "FALSE", "0", "f"],
                                                 strings_can_be_null=True))
     except (OSError, ValueError) as exc:
-        problem = (_csv_damage(path, exc, 2, None) or "").removeprefix(f"{path}: ")  # the error names the file
-        raise InputError(problem or f"not a well-formed CSV table: {exc}", path) from None
+        _raise_damage(path, exc, None)
+        raise InputError(f"not a well-formed CSV table: {exc}", path) from None
 
 
 def _csv_pieces(ds: Dataset) -> list[Piece]:
@@ -348,42 +357,36 @@ def _csv_pieces(ds: Dataset) -> list[Piece]:
         except StopIteration:
             raise InputError("no samples: the file has a header but no data rows", path, "line 2") from None
         except (OSError, ValueError) as exc:
-            problem = (_csv_damage(path, exc, 2, None) or "").removeprefix(f"{path}: ")  # the error names the file
-            raise InputError(problem or f"not a well-formed CSV table: {exc}", path) from None
+            _raise_damage(path, exc, None)
+            raise InputError(f"not a well-formed CSV table: {exc}", path) from None
         t = si_columns(b.to_pandas(), np.arange(2, b.num_rows + 2), path, ds.time_column, {})[S.TIME]
         pieces.append(Piece(i, None, float(np.nanmin(t)) if np.isfinite(t).any() else -math.inf, -1))
     return pieces
 
 
-def _csv_damage(path: str, exc: Exception, line: int, ds: Dataset | None) -> str | None:
-    """Why pyarrow stopped: padding after the valid text (a file preallocated or cut by a
-    crash: the valid part is read, the padding named, as the per-file reader does); binary
-    data anywhere else (an InputError naming its byte and line: what follows it is not
-    dropped in silence); or a value that is not a number or a time (an InputError naming the
-    line, from the slower converters that know the line)."""
-    message = str(exc)
-    nul = _first_nul(path)
+def _raise_damage(path: str, exc: Exception, ds: Dataset | None) -> None:
+    """Why pyarrow stopped, where it can be told: binary data (a NUL byte before the padding
+    that may end the file: the padding is never parsed, see :func:`_open_csv`, so what follows
+    such a byte is not dropped in silence), or a value that is not a number or a time (from
+    the slower converters that know the line).  Each an InputError naming the line."""
+    with open(path, "rb") as fh:
+        end = content_end(fh)[0] if not _is_gzip(path) else None
+    nul = _first_nul(path, end)
     if nul is not None:
-        offset, nul_line = nul
-        with open(path, "rb") as fh:
-            end, size, pad = content_end(fh)
-        if offset < end:
-            raise InputError(f"binary data (a NUL byte) at byte {offset}", path, f"line {nul_line}")
-        return (f"{path}: {size - end} bytes of 0x{pad:02x} padding at the end (bytes {end}-{size - 1}), "
-                f"after line {line - 1}: not read")
-    if "conversion error" in message and ds is not None:
+        raise InputError(f"binary data (a NUL byte) at byte {nul[0]}", path, f"line {nul[1]}")
+    if "conversion error" in str(exc) and ds is not None:
         _locate_bad_value(path, ds)
-    return None
 
 
-def _first_nul(path: str, chunk: int = 16 << 20) -> tuple[int, int] | None:
-    """(byte offset, line) of the file's first NUL byte, if any."""
-    if _is_gzip(path):
+def _first_nul(path: str, end: int | None, chunk: int = 16 << 20) -> tuple[int, int] | None:
+    """(byte offset, line) of the first NUL byte before ``end``, if any (None for gzip: the
+    NUL would be in the decompressed text, which pyarrow reports itself)."""
+    if end is None:
         return None
     with open(path, "rb") as fh:
         pos, lines = 0, 1
-        while True:
-            data = fh.read(chunk)
+        while pos < end:
+            data = fh.read(min(chunk, end - pos))
             if not data:
                 return None
             k = data.find(b"\x00")
@@ -391,6 +394,7 @@ def _first_nul(path: str, chunk: int = 16 << 20) -> tuple[int, int] | None:
                 return pos + k, lines + data.count(b"\n", 0, k)
             pos += len(data)
             lines += data.count(b"\n")
+    return None
 
 
 def _locate_bad_value(path: str, ds: Dataset) -> None:
