@@ -154,12 +154,16 @@ def _items(source) -> list:
 
 
 def _streamed(paths: list[str]) -> bool:
+    from .adapters._common import content_end
     from .adapters.dataset import is_dataset
 
     if is_dataset(paths):
         return True
-    return len(paths) == 1 and Path(paths[0]).is_file() and Path(paths[0]).stat().st_size > STREAM_BYTES \
-        and _is_state_vectors(paths[0])
+    if len(paths) != 1 or not Path(paths[0]).is_file():
+        return False
+    with open(paths[0], "rb") as fh:  # the size of the data, not of the padding after it
+        big = content_end(fh)[0] > STREAM_BYTES
+    return big and _is_state_vectors(paths[0])
 
 
 def _is_state_vectors(path: str) -> bool:

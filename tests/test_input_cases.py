@@ -130,6 +130,19 @@ def test_a_csv_padded_with_nul_bytes_is_read_without_them(tmp_path):
         read_tracks(path, format="opensky")
 
 
+def test_a_flight_file_padded_past_the_streaming_size_gets_its_own_report(tmp_path):
+    """The streamed path is chosen by the size of the data: 70 MB of NUL after one flight leave
+    its report (and verdicts) as without them, with the padding named."""
+    from specmon import api
+
+    path = tmp_path / "padded.csv"
+    path.write_bytes(VLG8018.read_bytes() + bytes(70 << 20))
+    padded, plain = api.check(str(path), aircraft="A320"), api.check(str(VLG8018), aircraft="A320")
+    cols = ["approach", "runway", "status", "phi_robustness"]
+    pd.testing.assert_frame_equal(padded.approaches[cols], plain.approaches[cols])
+    assert any(f.kind == "padding" for f in padded.flights[0].quality)
+
+
 def test_a_nul_byte_inside_text_names_its_line(tmp_path):
     text = VLG8018.read_bytes()
     at = text.index(b"\n", 70_000) + 5  # past the 64 KiB that detection reads
