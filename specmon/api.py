@@ -189,12 +189,13 @@ def _from_flights(flights: list[FlightResult], opts: CheckOptions) -> Results:
     sink = MemorySink(spec_ids(opts.spec))
     for k, r in enumerate(flights):
         flight_id = f"{r.label}-{k}"
-        sink.add(approach_rows(r, flight_id), {"flight_id": flight_id, "file": r.source, "icao24": r.aircraft.get("icao24"),
-                             "callsign": r.aircraft.get("callsign"), "operator": None,
-                             "aircraft_type": r.aircraft.get("type"), "t_first": math.nan, "t_last": math.nan,
-                             "samples": 0, "approaches": len(r.approaches), "not_judged": 0 if r.judged else 1,
-                             "no_approach": bool(r.error and "approaches no runway" in r.error),
-                             "error": r.error, "notes": None})
+        flight = {"flight_id": flight_id, "file": r.source, "icao24": r.aircraft.get("icao24"),
+                  "callsign": r.aircraft.get("callsign"), "operator": None,
+                  "aircraft_type": r.aircraft.get("type"), "t_first": math.nan, "t_last": math.nan,
+                  "samples": 0, "approaches": len(r.approaches), "not_judged": 0 if r.judged else 1,
+                  "no_approach": bool(r.error and "approaches no runway" in r.error),
+                  "error": r.error, "notes": None}
+        sink.add(approach_rows(r, flight_id), flight)
     approaches, table = sink.tables()
     return Results(approaches, table, opts.spec, flights)
 
@@ -284,9 +285,9 @@ def _executor(scheduler: str | None, jobs: int | None, opts: CheckOptions):
 def _started_pool(workers: int) -> ProcessPoolExecutor:
     """Local worker processes, forked now, before any data is read: they share this process's
     libraries and runway table page for page, and not the reader's buffers.  Forked at the
-    first task instead (ProcessPoolExecutor's way), each worker held a copy of what the parent
-    had read by then: 2 million CSV lines took 704 MB (PSS) with two workers, 417 MB forked
-    early (bench/bench_fleet.py, part 2)."""
+    first task instead (ProcessPoolExecutor's way on Linux), each worker held a copy of what the
+    parent had read by then: 2 million CSV lines with two workers took 489 MB (PSS), 417 MB forked
+    early, the CSV read in 1 MB blocks both times (bench/bench_fleet.py, part 2)."""
     from . import checker, results_table  # noqa: F401  (imported once, shared by the workers)
     from .runways import RunwayDatabase
 
