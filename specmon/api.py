@@ -154,12 +154,16 @@ def _items(source) -> list:
 
 
 def _streamed(paths: list[str]) -> bool:
+    from .adapters._common import content_end
     from .adapters.dataset import is_dataset
 
     if is_dataset(paths):
         return True
-    return len(paths) == 1 and Path(paths[0]).is_file() and Path(paths[0]).stat().st_size > STREAM_BYTES \
-        and _is_state_vectors(paths[0])
+    if len(paths) != 1 or not Path(paths[0]).is_file():
+        return False
+    with open(paths[0], "rb") as fh:  # the size of the data, not of the padding after it
+        big = content_end(fh)[0] > STREAM_BYTES
+    return big and _is_state_vectors(paths[0])
 
 
 def _is_state_vectors(path: str) -> bool:
@@ -182,18 +186,17 @@ def _check_files(paths: list[str], opts: CheckOptions, jobs: int | None) -> Resu
 
 
 def _from_flights(flights: list[FlightResult], opts: CheckOptions) -> Results:
-    ids = spec_ids(opts.spec)
-    sink = MemorySink()
+    sink = MemorySink(spec_ids(opts.spec))
     for k, r in enumerate(flights):
         flight_id = f"{r.label}-{k}"
-        sink.approaches.extend(approach_rows(r, flight_id))
-        sink.flights.append({"flight_id": flight_id, "file": r.source, "icao24": r.aircraft.get("icao24"),
-                             "callsign": r.aircraft.get("callsign"), "operator": None,
-                             "aircraft_type": r.aircraft.get("type"), "t_first": math.nan, "t_last": math.nan,
-                             "samples": 0, "approaches": len(r.approaches), "not_judged": 0 if r.judged else 1,
-                             "no_approach": bool(r.error and "approaches no runway" in r.error),
-                             "error": r.error, "notes": None})
-    approaches, table = sink.tables(ids)
+        flight = {"flight_id": flight_id, "file": r.source, "icao24": r.aircraft.get("icao24"),
+                  "callsign": r.aircraft.get("callsign"), "operator": None,
+                  "aircraft_type": r.aircraft.get("type"), "t_first": math.nan, "t_last": math.nan,
+                  "samples": 0, "approaches": len(r.approaches), "not_judged": 0 if r.judged else 1,
+                  "no_approach": bool(r.error and "approaches no runway" in r.error),
+                  "error": r.error, "notes": None}
+        sink.add(approach_rows(r, flight_id), flight)
+    approaches, table = sink.tables()
     return Results(approaches, table, opts.spec, flights)
 
 
@@ -224,15 +227,14 @@ def _check_frames(frames: list, opts: CheckOptions) -> Results:
                 no_approach = isinstance(exc, NoApproachError)
             rows.append((f.meta["flight_id"], f, r, no_approach))
     resolved = [r for _, _, r, _ in rows if r.judged and not needs_datum(r)]
-    sink = MemorySink()
+    sink = MemorySink(spec_ids(opts.spec))
     for flight_id, trace, r, no_approach in rows:
         hint = datum_hint(r, resolved) if r.judged and needs_datum(r) else None
         if hint is not None:
             r = check_trace(trace, replace(opts, datum_hint=hint))
         flights.append(r)
-        sink.approaches.extend(approach_rows(r, flight_id, trace))
-        sink.flights.append(flight_row(flight_id, trace, r, no_approach))
-    approaches, table = sink.tables(spec_ids(opts.spec))
+        sink.add(approach_rows(r, flight_id, trace), flight_row(flight_id, trace, r, no_approach))
+    approaches, table = sink.tables()
     return Results(approaches, table, opts.spec, flights)
 
 
@@ -276,8 +278,23 @@ def _executor(scheduler: str | None, jobs: int | None, opts: CheckOptions):
     if workers <= 1:
         pool = _Inline()
     else:
-        pool = ProcessPoolExecutor(max_workers=workers)
+        pool = _started_pool(workers)
     return (lambda fn, traces, hints: pool.submit(fn, traces, opts, hints)), pool.shutdown, workers
+
+
+def _started_pool(workers: int) -> ProcessPoolExecutor:
+    """Local worker processes, forked now, before any data is read: they share this process's
+    libraries and runway table page for page, and not the reader's buffers.  Forked at the
+    first task instead (ProcessPoolExecutor's way on Linux), each worker held a copy of what the
+    parent had read by then: 2 million CSV lines with two workers took 489 MB (PSS), 417 MB forked
+    early, the CSV read in 1 MB blocks both times (bench/bench_fleet.py, part 2)."""
+    from . import checker, results_table  # noqa: F401  (imported once, shared by the workers)
+    from .runways import RunwayDatabase
+
+    RunwayDatabase.bundled()
+    pool = ProcessPoolExecutor(max_workers=workers)
+    pool.submit(int).result()  # a fork-started pool starts all its workers at the first task
+    return pool
 
 
 def _workers(client) -> int:
@@ -289,7 +306,7 @@ def _workers(client) -> int:
 
 def check_dataset(paths: list[str], opts: CheckOptions, results: str | Path | None = None,
                   scheduler=None, jobs: int | None = None, on_progress=None,
-                  batch_flights: int = 64) -> Results:
+                  batch_flights: int = 16) -> Results:
     """Stream a dataset (see :mod:`specmon.adapters.dataset`), cut it into flights, judge them
     on local processes or a Dask cluster, and write the results table (or keep it in memory)."""
     from .adapters.dataset import Dataset, dataset_files, flight_check
@@ -299,7 +316,7 @@ def check_dataset(paths: list[str], opts: CheckOptions, results: str | Path | No
     cutter = FlightCutter(ds.files, meta={"convention": ds.convention}, check=flight_check(ds))
     ids = spec_ids(opts.spec)
     info = RunInfo(opts.spec.name, ids, _options_key(opts), list(paths), __version__)
-    sink = ResultsTable(results, info) if results is not None else MemorySink()
+    sink = ResultsTable(results, info) if results is not None else MemorySink(ids)
     done = sink.done()
     lenders = sink.lenders() if done else []
     submit, shutdown, workers = _executor(scheduler, jobs, opts)
@@ -312,7 +329,7 @@ def check_dataset(paths: list[str], opts: CheckOptions, results: str | Path | No
     if results is not None:
         approaches, table = read_results(results), read_results(results, "flights")
     else:
-        approaches, table = sink.tables(ids)
+        approaches, table = sink.tables()
     return Results(approaches, table, opts.spec, None, list(ds.findings), progress,
                    str(results) if results is not None else None)
 
