@@ -227,7 +227,8 @@ def part2(lines: int, nul_gb: float, tmp: Path, judge: bool = True) -> None:
             print(f"  specmon check FILE --quiet --jobs {jobs} (streamed, every flight judged): {m.wall:.0f} s "
                   f"({m.loads}), CPU {m.cpu:.0f} s, peak {m.peak:.0f} MB RSS summed over the processes, "
                   f"{m.peak_pss:.0f} MB PSS, exit {m.cp.returncode}; target under 500 MB: "
-                  f"{'met' if m.peak < 500 else 'NOT met'} (RSS)")
+                  f"{'met' if m.peak_pss < 500 else 'NOT met'} (PSS: the memory the processes take; the "
+                  f"summed RSS counts the pages forked workers share with the parent once per process)")
     if nul_gb > 0:
         small = tmp / "small.csv"
         write_csv(small, 20)
@@ -236,7 +237,7 @@ def part2(lines: int, nul_gb: float, tmp: Path, judge: bool = True) -> None:
             for _ in range(int(nul_gb * 16)):
                 fh.write(zeros)
         m = run_measured([PY, "-m", "specmon", "check", str(small), "--aircraft", "A320", "--jobs", "1"])
-        warn = [line for line in m.cp.stdout.splitlines() if "NUL" in line]
+        warn = [line for line in m.cp.stdout.splitlines() if "padding" in line]
         print(f"  a valid CSV (20 flights) followed by {nul_gb:g} GB of NUL bytes: {m.wall:.1f} s ({m.loads}), "
               f"peak {m.peak:.0f} MB, exit {m.cp.returncode}; {warn[0].strip() if warn else 'no warning printed'}")
 
