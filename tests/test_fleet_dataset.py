@@ -79,6 +79,20 @@ def test_flights_are_cut_by_aircraft_not_by_file(local, flights):
     assert (table.set_index("icao24")["samples"].sort_index() == samples.sort_index()).all()
 
 
+def test_a_flight_across_files_names_every_file(local, dataset):
+    """The dataset's days are cut into three files at arbitrary rows: a flight whose rows lie
+    in two of them names both, in the flights table and in its approaches' rows."""
+    holding: dict[str, set[str]] = {}
+    for f in sorted(dataset.rglob("*.parquet")):
+        for icao in set(pq.read_table(f, columns=["icao24"]).column("icao24").to_pylist()):
+            holding.setdefault(icao, set()).add(str(f))
+    named = {row.icao24: set(row.file.split(" + ")) for row in local.flights_table.itertuples()}
+    assert named == holding
+    assert sum(len(v) > 1 for v in holding.values()) >= 2  # flights that span files are there
+    for row in local.approaches.itertuples():
+        assert set(row.file.split(" + ")) == holding[row.icao24]
+
+
 def test_verdicts_equal_each_flight_judged_from_its_own_file(local, flights, opts, tmp_path):
     """The dataset run and `specmon check DIR` on one file per flight give the same rows."""
     folder = tmp_path / "files"
@@ -319,3 +333,31 @@ def test_a_flight_without_its_own_datum_is_judged_once_at_the_windows_it_reports
                 assert [(a.runway.name, a.datum, a.t_start) for a in found] == \
                     [(a.runway.name, a.datum, a.window.t_start) for a in judged], path.name
     assert waiting >= 10  # most real tracks end before touchdown: their datum is lent
+
+
+def test_a_deferred_flight_crosses_processes_sealed(opts):
+    """A deferred flight's prepared track goes from a worker to the parent and back pickled
+    once: the parent holds its bytes (never the track), and the worker that opens them judges
+    it as the first worker would have."""
+    import pickle
+
+    from specmon.adapters import read_tracks
+    from specmon.fleet import judge_flights
+
+    deferred = []
+    for path in sorted((ROOT.parent / "shared" / "flights" / "opensky").glob("*.csv")):
+        for trace in read_tracks(path):
+            j = judge_flights([trace.with_(meta=dict(trace.meta, adsb=True))], opts)[0]
+            if j.deferred:
+                deferred.append(j)
+    assert len(deferred) >= 5
+    for j in deferred:
+        in_parent = pickle.loads(pickle.dumps(j))  # worker -> parent
+        assert in_parent.prepared._obj is None and isinstance(in_parent.prepared._bytes, bytes)
+        in_worker = pickle.loads(pickle.dumps(in_parent.prepared))  # parent -> worker
+        assert in_worker._bytes == in_parent.prepared._bytes
+        [again] = judge_flights([in_worker], opts)
+        [here] = judge_flights([j.prepared], opts)  # never pickled: one process
+        assert pd.DataFrame(again.approaches).equals(pd.DataFrame(here.approaches))  # NaN where NaN
+        assert pd.Series(again.flight).equals(pd.Series(here.flight))
+        assert again.approaches and not again.deferred
