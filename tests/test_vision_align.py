@@ -1,5 +1,5 @@
-"""The intensity alignment (inverse-compositional ECC) against known warps and against
-OpenCV's forward-additive ECC on the same rendered frames."""
+"""The intensity alignment (inverse-compositional ECC ended by forward steps) against known
+warps and against OpenCV's forward-additive ECC on the same rendered frames."""
 
 import numpy as np
 import pytest
@@ -75,3 +75,35 @@ def test_a_template_that_lands_mostly_outside_the_frame_is_refused():
     frame = np.random.default_rng(1).uniform(0, 255, (100, 100)).astype(np.float32)
     off = np.array([[1.0, 0, 80.0], [0, 1.0, 70.0], [0, 0, 1.0]])  # three quarters outside
     assert align(tpl, frame, off) is None
+
+
+@pytest.mark.parametrize("x,t,frac", [(300.0, 3.0, 0.4), (250.0, 4.0, 0.4), (200.0, 5.0, 0.5)])
+def test_ends_where_the_correlation_with_the_frame_is_largest_between_references(x, t, frac):
+    """A frame between two references is not the template warped (another distance, another
+    blur): the inverse-compositional iteration alone stops where moving the template no longer
+    helps, a different warp from OpenCV's (the maximum over the frame warped; on the far
+    references a roll bias of about -0.1 deg).  The alignment ends on OpenCV's maximum
+    (measured: its landmarks 0.006-0.029 px from OpenCV's; the inverse-compositional end
+    alone 0.057-0.070 px)."""
+    import cv2
+
+    stack, cam, sc = small_stack(), Camera(), scene()
+    i = stack.nearest(x)
+    ref = stack[i]
+    pose = perturbed((1 - frac) * ref.pose.x + frac * stack[i + 1].pose.x, t)  # part of the way to the next
+    frame = sc.view(cam, pose).full().astype(np.float32)
+    x0, y0 = ref.template_roi[:2]
+    s = ref.template_scale
+    c = np.array([[1 / s, 0, 0.5 / s - 0.5 + x0], [0, 1 / s, 0.5 / s - 0.5 + y0], [0, 0, 1]])
+    exact = cam.ground_homography(pose) @ np.linalg.inv(ref.ground_h) @ c
+    start = exact / exact[2, 2]
+    start[:2, 2] += [1.0, -0.7]
+    mine = align(ref.template, frame, start, eps_px=0.05)
+    crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 300, 1e-9)
+    rho, theirs = cv2.findTransformECC(ref.template.image, frame, start.astype(np.float32), cv2.MOTION_HOMOGRAPHY,
+                                       crit, None, 1)
+    assert rho < 0.99  # the frame is not the template warped
+    lm = ref.landmarks_px
+    apart = np.abs(_warp_points(mine.warp @ np.linalg.inv(c), lm)
+                   - _warp_points(theirs.astype(float) @ np.linalg.inv(c), lm)).max()
+    assert apart < 0.04, apart
