@@ -212,6 +212,18 @@ def _batch(t, icao, ground=None, watermark=np.inf) -> Batch:
     return Batch(cols, {"icao24": np.asarray(icao, object), "callsign": np.full(n, "AFR1 ", object)}, 0, watermark)
 
 
+def test_results_kept_in_memory_in_chunks_equal_the_results_table(dataset, opts, local, monkeypatch):
+    """Without --results the rows are held as typed frames of a few rows each: put together,
+    they are the results table written to disk, column for column and dtype for dtype."""
+    from specmon import results_table
+
+    monkeypatch.setattr(results_table.MemorySink.__init__, "__defaults__", (7,))  # chunks of 7 rows
+    held = api.check_dataset([str(dataset)], opts, jobs=1)
+    assert len(held.approaches) > 7 and len(held.flights_table) > 7
+    pd.testing.assert_frame_equal(held.approaches, local.approaches)
+    pd.testing.assert_frame_equal(held.flights_table, local.flights_table)
+
+
 def test_cutter_splits_at_gaps_and_long_ground_stays():
     t = np.concatenate([np.arange(0, 100), np.arange(2000, 2100), np.arange(2100, 2100 + GROUND_STAY_S + 300),
                         np.arange(2100 + GROUND_STAY_S + 300, 2100 + GROUND_STAY_S + 400)])
@@ -251,7 +263,28 @@ def test_a_csv_followed_by_nul_bytes_is_read_as_far_as_it_is_text(flights, opts,
         fh.write(b"\x00" * (8 << 20))
     res = api.check_dataset([str(path)], opts, jobs=1)
     assert len(res.flights_table) == 3
-    assert any("(NUL bytes) from byte 1" in f and "not read" in f for f in res.findings)
+    size = path.stat().st_size
+    assert any(f"{8 << 20} bytes of 0x00 padding at the end (bytes {size - (8 << 20)}-{size - 1})" in f
+               and "not read" in f for f in res.findings)
+
+
+@pytest.mark.parametrize("where", ["middle", "end"])
+def test_binary_data_in_a_streamed_csv_is_an_error_naming_its_byte_and_line(flights, opts, tmp_path, where):
+    """Garbage that is not padding (a NUL among random bytes) is not taken for the end of the
+    data: what follows it would be dropped without a word.  The per-file reader says the same."""
+    path = tmp_path / "states.csv"
+    part = flights[flights["icao24"].isin(sorted(flights["icao24"].unique())[:3])].copy()
+    part["timestamp"] = part["timestamp"].dt.strftime("%Y-%m-%dT%H:%M:%SZ")
+    text = part.to_csv(index=False).encode()
+    lines = text.split(b"\n")
+    cut = len(lines) // 2 if where == "middle" else len(lines) - 1
+    head = b"\n".join(lines[:cut]) + b"\n"
+    garbage = bytes(np.random.default_rng(3).integers(1, 256, 4096, dtype=np.uint8)) + b"\x00" + b"\x07" * 100
+    path.write_bytes(head + garbage + (b"\n" + b"\n".join(lines[cut:]) if where == "middle" else b""))
+    with pytest.raises(InputError) as err:
+        api.check_dataset([str(path)], opts, jobs=1)
+    line = head.count(b"\n") + 1 + garbage[:4096].count(b"\n")
+    assert err.value.one_line() == f"{path}:line {line}: binary data (a NUL byte) at byte {len(head) + 4096}"
 
 
 def test_a_flight_without_its_own_datum_is_judged_once_at_the_windows_it_reports(opts):
