@@ -132,7 +132,8 @@ def align(tpl: Template, image: np.ndarray, warp0: np.ndarray, iterations: int =
     few per cent of it (the template's Hessian standing in for the frame's), below
     ``eps_px``.  With ``eps_px`` itself as the threshold a call took 8.0 iterations against
     5.8, for the same estimates (bench/bench_vision.py's fixed frames: mean |roll error|
-    0.109 deg either way)."""
+    0.109 deg either way; measured before the contrast scaling of the forward step, which
+    brought 5.8 to 5.7)."""
     import cv2
 
     image = np.ascontiguousarray(image, np.float32)
