@@ -40,6 +40,7 @@ def bench():
     return bench_vision
 
 
+@pytest.mark.timeout(2400)  # 80 runs: 13 min at load 3-8 on two cores
 def test_table3_within_10_percent_of_the_code_before_the_speed_work(bench, tmp_path):
     root = bench.export_reference(bench.REFERENCE, "vision", tmp_path / "ref")
     with ThreadPoolExecutor(2) as pool:  # each side a process of its own
