@@ -56,8 +56,9 @@ def test_table3_within_10_percent_of_the_code_before_the_speed_work(bench, tmp_p
         a, b = bench.table3_mean(ref, label), bench.table3_mean(new, label)
         for state in bench.STATES:
             # the means within 10 %; the standard deviations, which outliers move more, within
-            # 15 % (measured, seeds 0-19: means -10 to +9 %, phi -10 % and -5 %; deviations
-            # -12 to +14 %, the largest theta and h with the barometer)
+            # 15 % (measured, seeds 0-19, before the speed work's third round fc71e4b was
+            # merged: means -10 to +9 %, phi -10 % and -5 %; deviations -12 to +14 %; with
+            # it, the deviations of x (+21 %), h and theta with the barometer (+16 %) fail)
             for stat, limit in (("mean", 1.10), ("std", 1.15)):
                 if b.loc[stat, state] > limit * a.loc[stat, state]:
                     worse[(label, stat, state)] = (a.loc[stat, state], b.loc[stat, state])
