@@ -10,9 +10,11 @@ from the paper, each measured in bench/bench_vision.py:
   alignment alone, started where the tracker predicts the landmarks, and falls back to
   SIFT when that does not hold.  A frame then costs a third of a SIFT one; the estimates are
   as accurate (on the frames both give a pose) and more frames have one.  Far out, where
-  the runway is small, one frame in ``sift_every_far`` (2) is SIFT's: tracked for longer the
-  scale drifts (x twice as far off at 600-800 m with one in five), tracked from SIFT's last
-  frame it costs Table 3 a few per cent on x and halves the far frames' SIFT;
+  the runway is small, SIFT registers every frame (``sift_every_far``, 1): tracked for longer
+  the scale drifts (x twice as far off at 600-800 m with one in five), and one in two, which
+  halves the far frames' SIFT (1.2x less CPU a run), widened Table 3's spread beyond the
+  accuracy guard's limits on twenty seeds (x std +21 %, h std +34 % against fff0a7d, where
+  every frame's SIFT gives -1 % and -5 %);
 * without a warm start (the hand-over, three frames lost) the runway is looked for where
   the estimator's prior pose puts it, with a margin for that pose's error, and the
   features are fitted from that prediction: far out the region the paper's cold start
@@ -73,8 +75,9 @@ class EstimatorConfig:
     # KARB 06, beyond about 400 m) the alignment alone left x twice as far off (10 m against
     # 5 m at 600-800 m), its scale barely constrained, each tracked frame inheriting the last
     track_min_side_px: int = 64
-    # ... there SIFT on one frame in this many (1: on every frame)
-    sift_every_far: int = 2
+    # ... there SIFT on one frame in this many (1: on every frame; 2 is 1.2x faster a run and
+    # fails the Table 3 guard on x and h spread, see the module docstring)
+    sift_every_far: int = 1
     # without a warm start the runway is looked for, and the features fitted, where the pose
     # expected puts it (the prior carried to the predicted distance), this many pixels off
     # at most beyond the localiser's margin: the instruments' pose at the hand-over (AHRS yaw
