@@ -60,6 +60,7 @@ class Piece:
     row_group: int | None
     t_min: float
     rows: int
+    end: int | None = None  # a plain CSV's data end: the padding after it is not read (None: gzip)
 
 
 @dataclass
@@ -162,7 +163,7 @@ class Dataset:
     def _csv_batches(self, piece: Piece):
         path = self.files[piece.file]
         line = 2  # the header is line 1 (blank lines, which pyarrow skips, are not counted)
-        reader = _open_csv(path, self.columns, self._wanted(self.columns), findings=self.findings)
+        reader = _open_csv(path, self.columns, self._wanted(self.columns), piece.end)
         pending = None
         while True:
             try:
@@ -170,7 +171,7 @@ class Dataset:
             except StopIteration:
                 break
             except (OSError, ValueError) as exc:
-                _raise_damage(path, exc, self)
+                _raise_damage(path, exc, piece.end, self)
                 raise InputError(f"not a well-formed CSV table: {exc}", path, f"after line {line - 1}") from None
             frame = b.to_pandas()
             if pending is not None:
@@ -299,10 +300,9 @@ def _is_gzip(path: str) -> bool:
         return fh.read(2) == GZIP_MAGIC
 
 
-def _open_csv(path: str, names: list[str], wanted: list[str], typed: bool = True, findings: list[str] | None = None):
-    """pyarrow's streaming reader on the file up to the padding that may end it (a file
-    preallocated, or cut by a crash): the padding is found by a scan backwards, as the
-    per-file reader finds it, never parsed, and named in ``findings``."""
+def _open_csv(path: str, names: list[str], wanted: list[str], end: int | None, typed: bool = True):
+    """pyarrow's streaming reader on the file's first ``end`` bytes (:func:`_data_end`; None
+    for gzip, read whole)."""
     import pyarrow as pa
     import pyarrow.csv as pcsv
 
@@ -325,16 +325,7 @@ def _open_csv(path: str, names: list[str], wanted: list[str], typed: bool = True
             types[n] = pa.bool_()
         else:
             types[n] = pa.float64()
-    if _is_gzip(path):
-        stream = pa.input_stream(path, compression="gzip")
-    else:
-        with open(path, "rb") as fh:
-            end, size, pad = content_end(fh)
-        if end == 0 and size > 0:
-            raise InputError(f"holds only padding ({size} bytes of 0x{pad:02x}), no data", path)
-        stream = pa.OSFile(path).get_stream(0, end)
-        if end < size and findings is not None:
-            findings.append(f"{path}: {padding_finding(end, size, pad).message}")
+    stream = pa.input_stream(path, compression="gzip") if end is None else pa.OSFile(path).get_stream(0, end)
     try:
         return pcsv.open_csv(
             stream, read_options=pcsv.ReadOptions(block_size=CSV_BLOCK_BYTES, column_names=names, skip_rows=1),
@@ -344,38 +335,52 @@ def _open_csv(path: str, names: list[str], wanted: list[str], typed: bool = True
                                                 false_values=["False", "false", "FALSE", "0", "f"],
                                                 strings_can_be_null=True))
     except (OSError, ValueError) as exc:
-        _raise_damage(path, exc, None)
+        _raise_damage(path, exc, end, None)
         raise InputError(f"not a well-formed CSV table: {exc}", path) from None
+
+
+def _data_end(path: str, findings: list[str]) -> int | None:
+    """Where a plain CSV's data end: the padding that may follow them (a file preallocated,
+    or cut by a crash) is found by a scan backwards, as the per-file reader finds it, never
+    parsed, and named in ``findings``.  None for gzip."""
+    if _is_gzip(path):
+        return None
+    with open(path, "rb") as fh:
+        end, size, pad = content_end(fh)
+    if end == 0 and size > 0:
+        raise InputError(f"holds only padding ({size} bytes of 0x{pad:02x}), no data", path)
+    if end < size:
+        findings.append(f"{path}: {padding_finding(end, size, pad).message}")
+    return end
 
 
 def _csv_pieces(ds: Dataset) -> list[Piece]:
     pieces = []
     for i, path in enumerate(ds.files):
-        reader = _open_csv(path, _csv_names(path), [ds.time_column])
+        end = _data_end(path, ds.findings)
+        reader = _open_csv(path, _csv_names(path), [ds.time_column], end)
         try:
             b = reader.read_next_batch()
         except StopIteration:
             raise InputError("no samples: the file has a header but no data rows", path, "line 2") from None
         except (OSError, ValueError) as exc:
-            _raise_damage(path, exc, None)
+            _raise_damage(path, exc, end, None)
             raise InputError(f"not a well-formed CSV table: {exc}", path) from None
         t = si_columns(b.to_pandas(), np.arange(2, b.num_rows + 2), path, ds.time_column, {})[S.TIME]
-        pieces.append(Piece(i, None, float(np.nanmin(t)) if np.isfinite(t).any() else -math.inf, -1))
+        pieces.append(Piece(i, None, float(np.nanmin(t)) if np.isfinite(t).any() else -math.inf, -1, end))
     return pieces
 
 
-def _raise_damage(path: str, exc: Exception, ds: Dataset | None) -> None:
-    """Why pyarrow stopped, where it can be told: binary data (a NUL byte before the padding
-    that may end the file: the padding is never parsed, see :func:`_open_csv`, so what follows
-    such a byte is not dropped in silence), or a value that is not a number or a time (from
-    the slower converters that know the line).  Each an InputError naming the line."""
-    with open(path, "rb") as fh:
-        end = content_end(fh)[0] if not _is_gzip(path) else None
+def _raise_damage(path: str, exc: Exception, end: int | None, ds: Dataset | None) -> None:
+    """Why pyarrow stopped, where it can be told: binary data (a NUL byte before ``end``, where
+    the padding that may end the file begins: what follows such a byte is not dropped in
+    silence), or a value that is not a number or a time (from the slower converters that know
+    the line).  Each an InputError naming the line."""
     nul = _first_nul(path, end)
     if nul is not None:
         raise InputError(f"binary data (a NUL byte) at byte {nul[0]}", path, f"line {nul[1]}")
     if "conversion error" in str(exc) and ds is not None:
-        _locate_bad_value(path, ds)
+        _locate_bad_value(path, end, ds)
 
 
 def _first_nul(path: str, end: int | None, chunk: int = 16 << 20) -> tuple[int, int] | None:
@@ -397,9 +402,9 @@ def _first_nul(path: str, end: int | None, chunk: int = 16 << 20) -> tuple[int, 
     return None
 
 
-def _locate_bad_value(path: str, ds: Dataset) -> None:
+def _locate_bad_value(path: str, end: int | None, ds: Dataset) -> None:
     """Read the file again as text to name the line and column of the value pyarrow refused."""
-    reader = _open_csv(path, ds.columns, ds._wanted(ds.columns), typed=False)
+    reader = _open_csv(path, ds.columns, ds._wanted(ds.columns), end, typed=False)
     line = 2
     for b in reader:
         frame = b.to_pandas()
