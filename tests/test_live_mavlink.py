@@ -427,7 +427,7 @@ def test_cli_live_session_with_alert(tmp_path, capsys):
     try:
         rc = main(["live", f"udp:127.0.0.1:{port}", "--runway", "KARB/06", "--vso", "48kt", "--max-gap", "1",
                    "--gate-height", f"{SYNTH_GATE_M}m",
-                   "--record", str(record), "--json", str(report), "--alert", "--plain", "--once", "--duration", "60",
+                   "--record", str(record), "--json", str(report), "--alert", "--plain", "--duration", "8",
                    "--stale-after", "0.5", "--vanish-after", "2"])
     finally:
         sender.stop()
