@@ -25,7 +25,7 @@ import pandas as pd
 from . import __version__
 from .checker import CheckOptions
 from .errors import InputError
-from .fleet import FlightCutter, FleetProgress, datum_hint, needs_datum, run_fleet
+from .fleet import FlightCutter, FleetProgress, SentOnce, datum_hint, needs_datum, run_fleet
 from .result import FlightResult
 from .results_table import MemorySink, ResultsTable, RunInfo, approach_rows, flight_row, read_results
 from .spec import Spec, load_spec
@@ -277,9 +277,10 @@ def _executor(scheduler: str | None, jobs: int | None, opts: CheckOptions):
     workers = jobs or os.cpu_count() or 1
     if workers <= 1:
         pool = _Inline()
-    else:
-        pool = _started_pool(workers)
-    return (lambda fn, traces, hints: pool.submit(fn, traces, opts, hints)), pool.shutdown, workers
+        return (lambda fn, traces, hints: pool.submit(fn, traces, opts, hints)), pool.shutdown, workers
+    pool = _started_pool(workers)
+    sent = SentOnce(opts)  # unpickled once per worker, its compiled specifications kept
+    return (lambda fn, traces, hints: pool.submit(fn, traces, sent, hints)), pool.shutdown, workers
 
 
 def _started_pool(workers: int) -> ProcessPoolExecutor:

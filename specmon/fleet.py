@@ -21,7 +21,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 import pandas as pd
@@ -331,6 +331,27 @@ class Sealed:
         if self._obj is None:
             self._obj = pickle.loads(self._bytes)
         return self._obj
+
+
+class SentOnce:
+    """An object every task of a run takes (the judging options), pickled once in the parent
+    and unpickled once per worker process: each task's copy is the same bytes, and
+    :func:`_unpickled` hands a worker the object it made of them the first time.  Unpickled
+    afresh for every task (16 flights), the options lost what the specifications compile and
+    keep for a set of parameter values (the margins' code, the folded bounds): 1.4 ms a task
+    compiled again, 0.1-0.25 ms to unpickle (measured, 1000 synthetic flights)."""
+
+    def __init__(self, obj: object):
+        self._bytes = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+
+    def __reduce__(self):
+        return _unpickled, (self._bytes,)
+
+
+@lru_cache(maxsize=4)
+def _unpickled(data: bytes) -> object:
+    """``pickle.loads(data)``, the same object for the same bytes (a run sends one set of options)."""
+    return pickle.loads(data)
 
 
 @dataclass
