@@ -203,8 +203,17 @@ def with_columns(data: pd.DataFrame, columns: dict[str, Any]) -> pd.DataFrame:
     into a DataFrame costs a hundred µs or more, a concatenation of the new ones once.
     The column labels come out a plain index (see :func:`signal_table`)."""
     if not set(columns).intersection(data.columns):
-        out = pd.concat([data, pd.DataFrame(columns, index=data.index)], axis=1)
-        out.columns = pd.Index(list(out.columns), dtype=object)
+        values = list(columns.values())
+        if all(isinstance(v, np.ndarray) and v.dtype == np.float64 and v.shape == (len(data),) for v in values):
+            # the framed signals: one float block, as the dict would consolidate to, with its
+            # labels given (pandas' inference of a string index cost 150 of the 450 µs)
+            new = pd.DataFrame(np.vstack(values).T, index=data.index, columns=pd.Index(list(columns), dtype=object),
+                               copy=False)
+        else:
+            new = pd.DataFrame(columns, index=data.index)
+        out = pd.concat([data, new], axis=1)
+        if out.columns.dtype != object:
+            out.columns = pd.Index(list(out.columns), dtype=object)
         return out
     data = data.copy()
     for name, values in columns.items():
