@@ -379,13 +379,15 @@ def speed_ratio(t, lat, lon, speed, airborne=None) -> float | None:
     return float(np.median(reported[ok] / from_pos[ok]))
 
 
-def airborne_samples(data: pd.DataFrame) -> np.ndarray:
-    """Samples not flagged on the ground (an unknown flag counts as airborne)."""
+def airborne_samples(data) -> np.ndarray:
+    """Samples not flagged on the ground (an unknown flag counts as airborne); ``data``: a
+    DataFrame or a mapping of signal arrays (:func:`check_unit_columns`)."""
     if S.ONGROUND not in data:
-        return np.ones(len(data), bool)
+        return np.ones(len(data[S.TIME]), bool)
     flag = data[S.ONGROUND]
     if flag.dtype == bool:  # every flag known: numpy's not, without pandas' boolean (0.15 ms a flight)
-        return ~flag.to_numpy()
+        return ~np.asarray(flag)
+    flag = flag if isinstance(flag, pd.Series) else pd.Series(flag, copy=False)
     return ~flag.astype("boolean").fillna(False).to_numpy(dtype=bool)
 
 
@@ -420,16 +422,29 @@ SPEED_UNITS = {"m/s": 1.0, "kt": 1852.0 / 3600.0, "km/h": 1000.0 / 3600.0, "mph"
 MAX_GROUNDSPEED = 350.0  # m/s (680 kt): beyond any airliner's ground speed, even at cruise
 
 
+def _floats(data, name: str) -> np.ndarray:
+    """A signal as floats, NaN where missing, from a DataFrame or a mapping of arrays."""
+    column = data[name]
+    if isinstance(column, np.ndarray) and column.dtype == np.float64:
+        return column
+    return column.to_numpy(float, na_value=np.nan) if isinstance(column, pd.Series) else \
+        pd.array(column).to_numpy(float, na_value=np.nan)
+
+
 def check_speed_units(trace: Trace, column: str, unit: str, path: str) -> None:
     """Ground speed that disagrees with the distance between positions by more than ±40 %
     cannot be in ``unit``; name the unit it matches.  Only airborne samples decide."""
-    d = trace.data
+    speed_unit_check(trace.data, column, unit, path)
+
+
+def speed_unit_check(d, column: str, unit: str, path: str) -> None:
+    """:func:`check_speed_units` on a DataFrame or a mapping of signal arrays (a fleet's
+    flight before its DataFrame is built: each DataFrame column looked up costs 15-25 µs)."""
     if S.GROUNDSPEED not in d:
         return
-    speed = d[S.GROUNDSPEED].to_numpy(float, na_value=np.nan)
+    speed = _floats(d, S.GROUNDSPEED)
     # decided on the airborne samples: a ground-only track (taxiing, parked) has no unit problem
-    ratio = speed_ratio(d[S.TIME].to_numpy(float), d[S.LAT].to_numpy(float), d[S.LON].to_numpy(float), speed,
-                        airborne_samples(d))
+    ratio = speed_ratio(_floats(d, S.TIME), _floats(d, S.LAT), _floats(d, S.LON), speed, airborne_samples(d))
     if ratio is None:  # too few moving positions to compare: at least the values must be plausible
         finite = speed[np.isfinite(speed)]
         if finite.size and np.median(finite) > MAX_GROUNDSPEED:
@@ -455,11 +470,14 @@ def check_altitude_units(trace: Trace, alt_column: str, alt_unit: str, rate_colu
                          path: str) -> None:
     """Altitude change against the integrated vertical rate: a ratio near 0.3 or 3.3 means
     one of them is in metres where feet were expected (or the reverse)."""
-    d = trace.data
+    altitude_unit_check(trace.data, alt_column, alt_unit, rate_column, path)
+
+
+def altitude_unit_check(d, alt_column: str, alt_unit: str, rate_column: str, path: str) -> None:
+    """:func:`check_altitude_units` on a DataFrame or a mapping of signal arrays."""
     if S.VERTICAL_RATE not in d or S.ALT not in d:
         return
-    ratio = climb_ratio(d[S.TIME].to_numpy(float), d[S.ALT].to_numpy(float, na_value=np.nan),
-                        d[S.VERTICAL_RATE].to_numpy(float, na_value=np.nan))
+    ratio = climb_ratio(_floats(d, S.TIME), _floats(d, S.ALT), _floats(d, S.VERTICAL_RATE))
     if ratio is None or 0.6 <= ratio <= 1.6:
         return
     other = "m" if alt_unit == "ft" else "ft"
@@ -569,16 +587,19 @@ def si_columns(frame: pd.DataFrame, lines: np.ndarray, path: str, time_column: s
 def check_units(trace: Trace, signals: dict[str, Column], path: str) -> None:
     """The cheap unit checks of one aircraft's samples: speed against positions, altitude
     against the vertical rate, and the altitude's range."""
-    part = trace.data
+    check_unit_columns(trace.data, signals, path)
+
+
+def check_unit_columns(part, signals: dict[str, Column], path: str) -> None:
+    """:func:`check_units` on a DataFrame or a mapping of signal arrays (SI units, floats or
+    the on-ground flag): a fleet's flight is checked on the cutter's arrays."""
     speed = signals.get(S.GROUNDSPEED)
     if speed and speed.unit in SPEED_UNITS:
-        check_speed_units(trace, speed.name, speed.unit, path)
+        speed_unit_check(part, speed.name, speed.unit, path)
     if S.ALT in signals and S.VERTICAL_RATE in signals and signals[S.ALT].unit in LENGTH_UNITS:
-        check_altitude_units(trace, signals[S.ALT].name, signals[S.ALT].unit,
-                             signals[S.VERTICAL_RATE].name, path)
+        altitude_unit_check(part, signals[S.ALT].name, signals[S.ALT].unit, signals[S.VERTICAL_RATE].name, path)
     if S.ALT in part and signals.get(S.ALT) and signals[S.ALT].unit in LENGTH_UNITS:
-        check_altitude_range(part[S.ALT].to_numpy(float, na_value=np.nan), signals[S.ALT].name,
-                             signals[S.ALT].unit, path)
+        check_altitude_range(_floats(part, S.ALT), signals[S.ALT].name, signals[S.ALT].unit, path)
 
 
 def traces_from_table(table: Table, path: str, fmt: str, time_column: str,

@@ -139,7 +139,7 @@ class FlightCutter:
 
     def __init__(self, files: list[str], fmt: str = "opensky", alt_datum: str = "pressure",
                  meta: dict | None = None, gap_s: float = FLIGHT_GAP_S, ground_s: float = GROUND_STAY_S,
-                 check: Callable[[Trace], None] | None = None):
+                 check: Callable[[Trace, dict], None] | None = None):
         # state vectors are ADS-B: velocity apart from position, cross-checked (specmon.crosscheck)
         self.files, self.fmt, self.alt_datum, self.meta = files, fmt, alt_datum, {"adsb": True, **(meta or {})}
         self.gap_s, self.ground_s, self.check = gap_s, ground_s, check
@@ -248,7 +248,7 @@ class FlightCutter:
                       alt_datum=self.alt_datum, meta=dict(self.meta, flight_id=flight_id, files=files))
         if self.check is not None:
             try:
-                self.check(trace)
+                self.check(trace, data)  # on the arrays: the DataFrame's columns cost more to look up
             except InputError as exc:
                 return flight_id, trace, exc
         return trace
