@@ -179,7 +179,7 @@ def unresolved_approaches(prepared: Prepared, opts: CheckOptions) -> list[Unreso
         return None
     values = opts.spec.values(opts.overrides)
     gate = WindowGate.of(values, opts.gate_height_m, opts.from_x, "--from-x", heights_known=False)
-    segments, t = prepared.segments, cleaned.t
+    segments, t = prepared.segments, arrays.t  # cleaned.t, held
     found = []
     for k, seg in enumerate(segments):
         if seg.profile is not None and seg.profile.kind == PROFILE_UNKNOWN:
@@ -239,7 +239,8 @@ def _judge_approach(cleaned: Trace, seg: Segment, index: int, runway_source: str
         part = _ground_altitudes(part, rw, datum, positions)
         framed, signals = _in_frame(part, rw, datum if datum.resolved else Datum("unresolved", 0.0, math.inf),
                                     positions, opts, notes, pressure_unresolved=cleaned.alt_datum == "pressure"
-                                    and not usable(datum))
+                                    and not usable(datum),
+                                    t=arrays.t[seg.start:stop + 1] if arrays is not None else None)
 
     values = opts.spec.values(opts.overrides)
     unavailable: dict[str, str] = {}
@@ -269,9 +270,11 @@ def _judge_approach(cleaned: Trace, seg: Segment, index: int, runway_source: str
 
 
 def _in_frame(part: Trace, rw: Runway, datum: Datum, positions, opts: CheckOptions, notes: list[str],
-              pressure_unresolved: bool) -> tuple[Trace, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+              pressure_unresolved: bool, t: np.ndarray | None = None
+              ) -> tuple[Trace, tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """``part.in_frame(rw, datum)`` with u on :func:`_airspeed_basis`'s rule, the frame built
-    once; and the window's arrays (t, x, h)."""
+    once; and the window's arrays (t, x, h). ``t``: ``part.t`` where the caller holds it (the
+    first look at a fresh DataFrame's column costs tens of µs)."""
     columns, basis = part.frame_signals(rw, datum, positions)
     if pressure_unresolved:
         notes.append("altitude datum unresolved: the window's heights are raw pressure altitudes (approximate)")
@@ -282,7 +285,7 @@ def _in_frame(part: Trace, rw: Runway, datum: Datum, positions, opts: CheckOptio
         columns[S.U], airspeed_basis = _airspeed(part.data, np.asarray(columns[S.U], dtype=float), rw, opts, notes)
     framed = replace(part, data=with_columns(part.data, columns), runway=rw, datum=datum or part.datum,
                      velocity_basis=basis, airspeed_basis=airspeed_basis)
-    return framed, (part.t, columns[S.X], columns[S.H])
+    return framed, (part.t if t is None else t, columns[S.X], columns[S.H])
 
 
 def _ground_altitudes(part: Trace, rw: Runway, datum: Datum, positions=None) -> Trace:
