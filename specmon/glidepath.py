@@ -23,6 +23,9 @@ DESCENT, LEVEL, CLIMB, UNKNOWN = "descent", "level", "climb", "unknown"
 MIN_PATH_DEG = 1.0  # shallower than this over the run: level flight, not a glide path
 MIN_SAMPLES = 5  # airborne samples before the threshold needed to tell a profile
 MIN_DROP_M = 15.0  # the altitude must change at least this much over the run to say "descent"
+# a slope (altitude against distance to go) above this one is no climb of MIN_PATH_DEG: tan(-1°)
+# moved towards 0 by a part in 10⁹, far more than the rounding of atan and degrees
+CLIMB_SLOPE = math.tan(math.radians(-MIN_PATH_DEG)) * (1 - 1e-9)
 FINAL_S = 30.0  # the final stretch judged: 2 km of an airliner's final, 1 km of a light aircraft's
 LEVEL_STEP_M = 7.62  # one 25-ft altitude step: level flight's altitudes differ by this
 
@@ -52,16 +55,24 @@ class Profile:
         return f"a {self.angle_deg:.1f}° descent {span}"
 
 
-def theil_sen_slope(y: np.ndarray, x: np.ndarray) -> float:
+def theil_sen_slope(y: np.ndarray, x: np.ndarray, at_most: float | None = None) -> float | None:
     """The Theil–Sen slope of y against x: the median of the slopes between every two points
     with different x.  The value of :func:`scipy.stats.theilslopes` (the same operations:
     a test holds them equal), written here because scipy's also sorts the slopes for a
     confidence interval and computes an intercept, which doubles the cost on every aligned
-    run of every flight of a fleet (300 samples: 3.2 ms against 1.7 ms, measured)."""
+    run of every flight of a fleet (300 samples: 3.2 ms against 1.7 ms, measured).
+
+    ``at_most``: None instead when the slope is above it, told without the median where no
+    more than half the slopes are at most ``at_most`` (the median of a sorted middle pair
+    lies between them): the climb test asks only that of most runs."""
     dx = x[:, np.newaxis] - x
     dy = y[:, np.newaxis] - y
     ahead = dx > 0
-    return float(np.median(dy[ahead] / dx[ahead]))
+    slopes = dy[ahead] / dx[ahead]
+    if at_most is not None and np.count_nonzero(slopes <= at_most) <= (slopes.size - 1) // 2:
+        return None
+    slope = float(np.median(slopes))
+    return slope if at_most is None or slope <= at_most else None
 
 
 def vertical_profile(t: np.ndarray, x: np.ndarray, alt: np.ndarray, airborne: np.ndarray) -> Profile:
@@ -82,7 +93,8 @@ def vertical_profile(t: np.ndarray, x: np.ndarray, alt: np.ndarray, airborne: np
         return Profile(UNKNOWN, math.nan, n, math.nan, math.nan)
     rows = np.flatnonzero(use)
     xs, hs = x[rows], alt[rows]
-    overall = math.degrees(math.atan(theil_sen_slope(hs, xs))) if np.ptp(xs) > 0 else 0.0
+    slope = theil_sen_slope(hs, xs, at_most=CLIMB_SLOPE) if np.ptp(xs) > 0 else None
+    overall = math.degrees(math.atan(slope)) if slope is not None else 0.0  # 0: no climb
     if overall <= -MIN_PATH_DEG and float(np.ptp(hs)) >= MIN_DROP_M:
         return Profile(CLIMB, overall, n, float(xs.max()), float(xs.min()))
     # the lowest point: the last sample within a 25-ft step of the minimum (level flight has no

@@ -173,3 +173,34 @@ def test_theil_sen_slope_is_scipys_on_real_approaches_and_on_ties():
         with np.errstate(invalid="ignore", divide="ignore"):
             expected = theilslopes(y, x)[0]
         assert theil_sen_slope(y, x) == expected
+
+
+def test_theil_sen_climb_test_without_the_median_decides_as_the_median():
+    """The climb test's slope, told without the median where most slopes are above the climb
+    limit, is the full median's wherever that is at most the limit and None only where it is
+    above: on real approaches (descents: no median needed) and on runs whose slope lies at
+    the limit, just above and just below it, with odd and even numbers of slopes and ties."""
+    from specmon.glidepath import CLIMB_SLOPE, theil_sen_slope
+
+    runs = []
+    for path in REAL:
+        (trace,) = read_tracks(path)
+        for a in check_trace(trace, CheckOptions(spec=load_spec("paper"), aircraft=profile("A320"))).approaches:
+            d = a.approach_trace.data
+            keep = (d.x.to_numpy(float) > 0) & np.isfinite(d.alt.to_numpy(float))
+            runs.append((d.alt.to_numpy(float)[keep], d.x.to_numpy(float)[keep]))
+    rng = np.random.default_rng(11)
+    for n in (5, 6, 7, 40, 41):
+        for slope in (CLIMB_SLOPE * 1.5, CLIMB_SLOPE, CLIMB_SLOPE * (1 + 1e-12), CLIMB_SLOPE * 0.5, 0.05):
+            x = np.sort(rng.uniform(0, 8000, n))
+            runs.append((slope * x + rng.normal(0, 2, n), x))
+            runs.append((np.round(slope * x / 7.62) * 7.62, np.repeat(x[: (n + 1) // 2], 2)[:n]))  # ties
+    skipped = 0
+    for y, x in runs:
+        full = theil_sen_slope(y, x)
+        told = theil_sen_slope(y, x, at_most=CLIMB_SLOPE)
+        assert told == (full if full <= CLIMB_SLOPE else None)
+        dx = x[:, np.newaxis] - x
+        slopes = ((y[:, np.newaxis] - y)[dx > 0]) / dx[dx > 0]
+        skipped += np.count_nonzero(slopes <= CLIMB_SLOPE) <= (slopes.size - 1) // 2
+    assert skipped >= 20  # the median was left out on most runs: the shortcut itself is tested
