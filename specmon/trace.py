@@ -193,7 +193,7 @@ def signal_table(columns: dict[str, Any], index=None) -> pd.DataFrame:
     makes them an Arrow string index, on which each ``data[name]`` costs about 25 µs against
     15 µs (measured), and judging a fleet's flight looks up some 55 columns."""
     out = pd.DataFrame(columns, index=index)
-    out.columns = pd.Index(list(out.columns), dtype=object)
+    out.columns = pd.Index(list(columns), dtype=object)  # the dict's keys: not read back from pandas' index
     return out
 
 
