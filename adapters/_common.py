@@ -21,6 +21,7 @@ import pandas as pd
 
 from specmon import signals as S
 from specmon.errors import InputError
+from specmon.median import median
 from specmon.runways import haversine_m
 from specmon.trace import Finding, Trace
 
@@ -376,7 +377,7 @@ def speed_ratio(t, lat, lon, speed, airborne=None) -> float | None:
     ok = np.isfinite(from_pos) & np.isfinite(reported) & (from_pos > 15.0)  # moving, not taxiing
     if ok.sum() < 5:
         return None
-    return float(np.median(reported[ok] / from_pos[ok]))
+    return median(reported[ok] / from_pos[ok])  # finite: ok
 
 
 def airborne_samples(data) -> np.ndarray:
@@ -412,7 +413,7 @@ def climb_ratio(t, alt, vertical_rate) -> float | None:
     big = np.abs(integral) > 30.0
     if big.sum() < 3:
         return None
-    return float(np.median((alt[j] - alt[i])[big] / integral[big]))
+    return median((alt[j] - alt[i])[big] / integral[big])  # finite: ok, big
 
 
 SPEED_UNITS = {"m/s": 1.0, "kt": 1852.0 / 3600.0, "km/h": 1000.0 / 3600.0, "mph": 0.44704,
@@ -494,7 +495,7 @@ def check_altitude_range(alt_m: np.ndarray, column: str, unit: str, path: str) -
     """Median altitude above 20 km is not an aircraft's (robust to the odd spike, e.g. the
     real 105000 ft sample in VLG8030); read as metres it is likely feet."""
     finite = alt_m[np.isfinite(alt_m)]
-    if finite.size and np.median(finite) > 20000.0:
+    if finite.size and median(finite) > 20000.0:
         hint = "; it looks like feet" if unit == "m" and np.median(finite) * 0.3048 < 20000 else ""
         raise InputError(f"wrong unit: column {column!r} read as {unit} gives a median altitude of "
                          f"{np.median(finite):.0f} m{hint}", source=path, where=f"column {column!r}")

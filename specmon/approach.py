@@ -29,6 +29,7 @@ from . import frame
 from . import signals as S
 from .errors import NoApproachError
 from .glidepath import UNKNOWN as PROFILE_UNKNOWN, Profile, vertical_profile
+from .median import median
 from .runways import Runway, RunwayDatabase
 from .trace import Datum, Trace
 from .units import FT, pressure_to_qnh_offset_m
@@ -288,7 +289,7 @@ def find_approaches(trace: Trace, db: RunwayDatabase | None = None, runway: Runw
             if np.nanmin(x[a:b + 1]) > 8000:  # still far out where the track ends: not yet on final
                 continue
             score = int(((x[a:b + 1] > 0) & (x[a:b + 1] < 10_000)).sum())
-            med_y = float(np.median(np.abs(y[a:b + 1][near])))
+            med_y = median(np.abs(y[a:b + 1][near]))  # finite: a position near the threshold
             candidates.append(Segment(rw, int(a), int(b), "", med_y, score))
     # overlapping runs (parallel runways, or a runway and its neighbour) keep the closest fit
     # among those that are approaches; a run's vertical profile (the costly part) is told only

@@ -58,6 +58,7 @@ import numpy as np
 import pandas as pd
 
 from . import signals as S
+from .median import median
 from .runways import EARTH_RADIUS_M
 from .trace import Finding, Trace, float_column
 from .units import FPM, FT, KT
@@ -275,19 +276,12 @@ def quantum(v: np.ndarray) -> float | None:
     return step if on_grid.mean() > 0.99 else None
 
 
-def _median(a: np.ndarray) -> float:
-    """np.median without its wrapper's cost (called per signal per track)."""
-    k = a.size // 2
-    part = np.partition(a, [k - 1, k] if a.size % 2 == 0 else k)
-    return float(part[k]) if a.size % 2 else float(0.5 * (part[k - 1] + part[k]))
-
-
 def noise_limit(residual: np.ndarray, floor: float) -> float:
     """The outlier limit: a floor, or five robust standard deviations of the residuals."""
     r = residual[np.isfinite(residual)]
     if r.size < 10:
         return floor
-    spread = 1.4826 * _median(np.abs(r - _median(r)))
+    spread = 1.4826 * median(np.abs(r - median(r)))
     return max(floor, NOISE_FACTOR * spread)
 
 
@@ -495,10 +489,10 @@ def _stretches(rule: Rule, witness: str, t, lines, v, ref, checked) -> list[Find
     limit = STRETCH_TRACK_DEG if rule.angle else rule.floor + STRETCH_SPEED_FRACTION * np.abs(ref)
     out = []
     for a, b in disagreeing_stretches(off, limit, checked):
-        median = float(np.median(off[a:b + 1]))
+        middle = float(np.median(off[a:b + 1]))
         v[a:b + 1] = np.nan
         out.append(Finding("disagreement", f"the {rule.what} disagrees with {witness} by "
-                           f"{_fmt(rule, median)} (median) over lines {int(lines[a])}–{int(lines[b])} "
+                           f"{_fmt(rule, middle)} (median) over lines {int(lines[a])}–{int(lines[b])} "
                            f"({b - a + 1} samples): {rule.what} unknown there", float(t[a]), float(t[b]),
                            "warning"))
     return out

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .median import median
+
 DESCENT, LEVEL, CLIMB, UNKNOWN = "descent", "level", "climb", "unknown"
 MIN_PATH_DEG = 1.0  # shallower than this over the run: level flight, not a glide path
 MIN_SAMPLES = 5  # airborne samples before the threshold needed to tell a profile
@@ -106,8 +108,8 @@ def vertical_profile(t: np.ndarray, x: np.ndarray, alt: np.ndarray, airborne: np
     if len(final) < MIN_SAMPLES:
         return Profile(UNKNOWN, math.nan, len(final), math.nan, math.nan)
     head, tail = final[:3], final[-3:]
-    dx = float(np.median(x[head]) - np.median(x[tail]))
-    drop = float(np.median(alt[head]) - np.median(alt[tail]))
+    dx = median(x[head]) - median(x[tail])  # finite: the rows used
+    drop = median(alt[head]) - median(alt[tail])
     x_from, x_to = float(x[final[0]]), float(x[final[-1]])
     if dx <= 0:
         return Profile(UNKNOWN, math.nan, len(final), x_from, x_to)

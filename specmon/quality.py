@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from . import signals as S
+from .median import median
 from .runways import haversine_m
 from .trace import Finding, Trace, float_column
 
@@ -197,7 +198,7 @@ def max_gap(periods) -> float:
     help).  ``periods``: the intervals between consecutive samples; none: no gap to find."""
     steps = np.asarray(periods, dtype=float)
     steps = steps[np.isfinite(steps) & (steps > 0)]
-    return GAP_PERIODS * float(np.median(steps)) if steps.size else float("inf")
+    return GAP_PERIODS * median(steps) if steps.size else float("inf")
 
 
 def default_max_gap(t: np.ndarray) -> float:

@@ -245,3 +245,19 @@ def test_a_track_column_100_degrees_off_is_never_missed_silently(tmp_path, opts)
     else:
         message = " ".join(f.message for f in result.quality)
     assert "track disagrees with the positions' direction by 100°" in message
+
+
+def test_the_short_median_is_numpys_to_the_bit():
+    """specmon.median (np.median without its wrapper, used on the cross-check's residuals, the
+    unit checks and the vertical profile) gives np.median's value exactly: odd and even sizes,
+    ties, one value, values of very different sizes."""
+    from specmon.median import median
+
+    rng = np.random.default_rng(3)
+    arrays = [np.array([2.5]), np.array([1.0, 3.0]), np.array([7.62, 7.62, 0.0, 15.24])]
+    for n in (2, 3, 4, 5, 30, 31, 600, 601):
+        arrays += [rng.normal(0, 1, n), rng.normal(0, 1, n) * 10.0 ** rng.integers(-8, 9, n),
+                   np.round(rng.uniform(0, 100, n) / 7.62) * 7.62]
+    for a in arrays:
+        assert median(a) == float(np.median(a))
+        assert median(a) == float(np.median(a[::-1]))
