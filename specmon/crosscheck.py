@@ -58,7 +58,7 @@ import numpy as np
 import pandas as pd
 
 from . import signals as S
-from .median import median
+from .median import median, nan_median
 from .runways import EARTH_RADIUS_M
 from .trace import Finding, Trace, float_column
 from .units import FPM, FT, KT
@@ -154,7 +154,7 @@ def position_velocity(t: np.ndarray, lat: np.ndarray, lon: np.ndarray,
     chord: ADS-B positions arrive irregularly (OpenSky repeats a position until a new one
     comes), so two positions a few seconds apart can be a second off in time, a fit over
     all of them much less.  Sliding sums keep it O(n)."""
-    lat0, lon0 = float(np.nanmedian(lat)), float(np.nanmedian(lon))
+    lat0, lon0 = nan_median(lat), nan_median(lon)
     north = np.radians(lat - lat0) * EARTH_RADIUS_M
     east = np.radians(lon - lon0) * EARTH_RADIUS_M * np.cos(np.radians(lat0))
     tt = t - t[0]

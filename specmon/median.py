@@ -9,6 +9,8 @@ same partition, and the middle pair's mean (a + b) / 2 as 0.5 · (a + b), exact 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -18,3 +20,11 @@ def median(a: np.ndarray) -> float:
     k = a.size // 2
     part = np.partition(a, [k - 1, k] if a.size % 2 == 0 else k)
     return float(part[k]) if a.size % 2 else float(0.5 * (part[k - 1] + part[k]))
+
+
+def nan_median(a: np.ndarray) -> float:
+    """``float(np.nanmedian(a))`` for a 1-D array of finite values and NaN (NaN when it holds no
+    value, without np.nanmedian's warning): 40-60 µs a call there (a masked array below 600
+    values)."""
+    kept = a[~np.isnan(a)]
+    return median(kept) if kept.size else math.nan

@@ -6,6 +6,8 @@ themselves are the realistic part, the planted value is the defect of the class.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -251,7 +253,7 @@ def test_the_short_median_is_numpys_to_the_bit():
     """specmon.median (np.median without its wrapper, used on the cross-check's residuals, the
     unit checks and the vertical profile) gives np.median's value exactly: odd and even sizes,
     ties, one value, values of very different sizes."""
-    from specmon.median import median
+    from specmon.median import median, nan_median
 
     rng = np.random.default_rng(3)
     arrays = [np.array([2.5]), np.array([1.0, 3.0]), np.array([7.62, 7.62, 0.0, 15.24])]
@@ -261,3 +263,8 @@ def test_the_short_median_is_numpys_to_the_bit():
     for a in arrays:
         assert median(a) == float(np.median(a))
         assert median(a) == float(np.median(a[::-1]))
+    for n in (3, 4, 599, 600, 601, 1200):  # np.nanmedian takes another way from 600 values on
+        for a in (rng.normal(48.9, 0.1, n), rng.normal(2.5, 0.1, n)):
+            a[rng.random(n) < 0.1] = np.nan
+            assert nan_median(a) == float(np.nanmedian(a))
+    assert math.isnan(nan_median(np.full(4, np.nan)))
