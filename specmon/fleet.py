@@ -340,21 +340,6 @@ class Sealed:
         return self._obj
 
 
-class SealedPrepared(Sealed):
-    """A prepared track (:class:`specmon.checker.Prepared`) sealed for its way to the parent and
-    back, its given trace pickled with the times alone: judging it again reads the cleaned
-    track, and the flight's rows only the given trace's times, length and labels (a third of
-    the bytes, 0.15 ms less to pickle and unpickle a flight, measured).  In one process it is
-    never pickled, and keeps its whole trace."""
-
-    def __getstate__(self) -> bytes:
-        if self._bytes is None:
-            p = self._obj
-            slim = replace(p, trace=replace(p.trace, data=p.trace.data[[S.TIME]]))
-            self._bytes = pickle.dumps(slim, protocol=pickle.HIGHEST_PROTOCOL)
-        return self._bytes
-
-
 class SentOnce:
     """An object every task of a run takes (the judging options), pickled once in the parent
     and unpickled once per worker process: each task's copy is the same bytes, and
@@ -388,7 +373,7 @@ class Judged:
     datum: list[DatumSample]
     needs_datum: bool
     seconds: dict[str, float] = field(default_factory=dict)
-    prepared: SealedPrepared | None = None  # only when needs_datum
+    prepared: Sealed | None = None  # of a specmon.checker.Prepared, only when needs_datum
     deferred: bool = False  # not judged yet: no approach fixes its datum (judged once one is lent, or not)
 
 
@@ -427,8 +412,7 @@ def judge_flights(items: list, opts, hints: dict[str, Datum] | None = None) -> l
                     stages["monitoring"] = time.perf_counter() - t0 - stages.get("segmentation", 0.0)
                     samples = [DatumSample(trace.label, a.t_start, a.runway.lat, a.runway.lon, a.datum.method,
                                            a.datum.offset_m, a.datum.uncertainty_m) for a in waiting]
-                    out.append(Judged(flight_id, {}, [], samples, True, stages, SealedPrepared(prepared),
-                                      deferred=True))
+                    out.append(Judged(flight_id, {}, [], samples, True, stages, Sealed(prepared), deferred=True))
                     continue
             result = judge_prepared(prepared, judging)
         except InputError as exc:
@@ -439,7 +423,7 @@ def judge_flights(items: list, opts, hints: dict[str, Datum] | None = None) -> l
         wants = result.judged and needs_datum(result)
         out.append(Judged(flight_id, flight_row(flight_id, trace, result, no_approach),
                           approach_rows(result, flight_id, trace), datum_samples(result), wants, stages,
-                          SealedPrepared(prepared) if wants and first else None))
+                          Sealed(prepared) if wants and first else None))
     return out
 
 
