@@ -21,7 +21,7 @@ import pandas as pd
 from . import signals as S
 from .median import median
 from .runways import haversine_m
-from .trace import Finding, Trace, float_column
+from .trace import Finding, Trace, float_column, fresh_index
 
 MAX_SPEED_MPS = 400.0  # faster than any aircraft on approach: a position spike
 MAX_CLIMB_MPS = 60.0  # ~12000 ft/min between consecutive fixes: an altitude spike
@@ -106,7 +106,7 @@ def clean(trace: Trace) -> Trace:
                                     f"({_lines(lines(rows), spike)})", float(t[rows][spike][0]), None, "warning"))
             rows = rows[~spike]
     if len(rows) < len(d) or not isinstance(d.index, pd.RangeIndex) or d.index.start != 0 or d.index.step != 1:
-        d = d.take(rows).reset_index(drop=True)
+        d = fresh_index(d.take(rows), d)
     return trace.with_(data=d, quality=findings)
 
 
