@@ -271,10 +271,10 @@ def _judge_approach(cleaned: Trace, seg: Segment, index: int, runway_source: str
 
 def _in_frame(part: Trace, rw: Runway, datum: Datum, positions, opts: CheckOptions, notes: list[str],
               pressure_unresolved: bool, t: np.ndarray | None = None
-              ) -> tuple[Trace, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+              ) -> tuple[Trace, tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]]:
     """``part.in_frame(rw, datum)`` with u on :func:`_airspeed_basis`'s rule, the frame built
-    once; and the window's arrays (t, x, h). ``t``: ``part.t`` where the caller holds it (the
-    first look at a fresh DataFrame's column costs tens of µs)."""
+    once; and the window's arrays (t, x, h, and the framed signals by name). ``t``: ``part.t``
+    where the caller holds it (the first look at a fresh DataFrame's column costs tens of µs)."""
     columns, basis = part.frame_signals(rw, datum, positions)
     if pressure_unresolved:
         notes.append("altitude datum unresolved: the window's heights are raw pressure altitudes (approximate)")
@@ -285,7 +285,7 @@ def _in_frame(part: Trace, rw: Runway, datum: Datum, positions, opts: CheckOptio
         columns[S.U], airspeed_basis = _airspeed(part.data, np.asarray(columns[S.U], dtype=float), rw, opts, notes)
     framed = replace(part, data=with_columns(part.data, columns), runway=rw, datum=datum or part.datum,
                      velocity_basis=basis, airspeed_basis=airspeed_basis)
-    return framed, (part.t if t is None else t, columns[S.X], columns[S.H])
+    return framed, (part.t if t is None else t, columns[S.X], columns[S.H], columns)
 
 
 def _ground_altitudes(part: Trace, rw: Runway, datum: Datum, positions=None) -> Trace:
@@ -443,9 +443,10 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
             t_before: float | None = None, signals: tuple | None = None) -> tuple[Window, WindowInfo, Trace]:
     """The window judged; ``last_of_track``: ``framed`` ends where the track does; ``t_before``:
     the time of the last observed sample before ``framed`` begins (None: none was); ``signals``:
-    framed's t, x and h, when held."""
+    framed's t, x, h and framed signals by name (:func:`_in_frame`'s), when held."""
     d = framed.data
-    t_all, x, h = signals if signals is not None else (framed.t, d[S.X].to_numpy(float), d[S.H].to_numpy(float))
+    t_all, x, h, held = signals if signals is not None else (framed.t, d[S.X].to_numpy(float),
+                                                             d[S.H].to_numpy(float), None)
     x_all, h_all = x, h
     n_seg = min(seg.stop - seg.start + 1, len(d))  # rows of the approach; the rest is its aftermath
     gate = window_gate(framed, values, opts, heights_known)
@@ -484,5 +485,7 @@ def _window(framed: Trace, seg: Segment, values: dict, opts: CheckOptions,
     info = WindowInfo(gate_text, end_text, float(wt[0]), float(wt[-1]), float(wx[0]), float(wx[-1]),
                       float(wh[0]), float(wh[-1]), len(win))
     approach_trace = framed.rows(0, end + 1)
-    return (Window(win, gap_after, open_end, reasons, psi, h_unc, open_start, end_uncertain), info,
+    held = {k: v[g:end + 1] for k, v in held.items() if isinstance(v, np.ndarray) and v.dtype == np.float64} \
+        if held is not None else None  # body-frame velocities stay pandas arrays: read from the frame
+    return (Window(win, gap_after, open_end, reasons, psi, h_unc, open_start, end_uncertain, held), info,
             approach_trace)

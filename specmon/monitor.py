@@ -117,6 +117,9 @@ class Window:
     # the window ends at the data's last sample, where h ≤ h_f holds only within the datum's
     # uncertainty: the end itself is not certain (the future after it unknown)
     end_uncertain: bool = False
+    # the framed signals of ``trace`` as float arrays, where the judge holds them (each looked
+    # up in the frame instead costs 15-25 µs): the same values as its columns
+    columns: dict[str, np.ndarray] | None = None
 
 
 # samples per block: the bounds' temporaries stay in the CPU cache, and at 128 kB they are
@@ -243,7 +246,7 @@ def evaluate(window: Window, spec: Spec, values: dict, unavailable: dict[str, st
     tr = window.trace
     n = len(tr.data.index)
     names = spec.names(values)
-    cols = _columns(tr, names.signals)
+    cols = _columns(tr, names.signals, window.columns)
     x, h = cols.get(S.X), cols.get(S.H)
     for p in names.missing:
         unavailable.setdefault(p, parameter_missing([p]))
@@ -427,13 +430,16 @@ def _worst_normalised(norm: np.ndarray, end: int) -> tuple[float | None, float |
     return g.worst_normalised()
 
 
-def _columns(tr: Trace, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+def _columns(tr: Trace, names: tuple[str, ...], held: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
     """The numeric columns of ``names`` as float arrays (views where the data are float
-    already): only those, as a trace may carry many more (positions, raw fields)."""
+    already): only those, as a trace may carry many more (positions, raw fields); ``held``:
+    some of them, as the window holds them."""
     data, out = tr.data, {}
     present = data.columns
     for c in names:  # one lookup each: a pandas Series costs ~10 µs, more than a margin
-        if c in present and (col := data[c]).dtype.kind in "fiub":
+        if held is not None and c in held:
+            out[c] = held[c]
+        elif c in present and (col := data[c]).dtype.kind in "fiub":
             out[c] = col.to_numpy(dtype=float)
     return out
 
