@@ -236,7 +236,8 @@ def _judge_approach(cleaned: Trace, seg: Segment, index: int, runway_source: str
         framed_to_the_end = stop == len(cleaned) - 1
         part = cleaned.rows(seg.start, stop + 1)
         positions = arrays.positions.rows(seg.start, stop + 1) if arrays is not None else None
-        part = _ground_altitudes(part, rw, datum, positions)
+        held = (arrays.alt[seg.start:stop + 1], arrays.onground[seg.start:stop + 1]) if arrays is not None else None
+        part = _ground_altitudes(part, rw, datum, positions, held)
         framed, signals = _in_frame(part, rw, datum if datum.resolved else Datum("unresolved", 0.0, math.inf),
                                     positions, opts, notes, pressure_unresolved=cleaned.alt_datum == "pressure"
                                     and not usable(datum),
@@ -288,11 +289,15 @@ def _in_frame(part: Trace, rw: Runway, datum: Datum, positions, opts: CheckOptio
     return framed, (part.t if t is None else t, columns[S.X], columns[S.H], columns)
 
 
-def _ground_altitudes(part: Trace, rw: Runway, datum: Datum, positions=None) -> Trace:
+def _ground_altitudes(part: Trace, rw: Runway, datum: Datum, positions=None,
+                      held: tuple[np.ndarray, np.ndarray] | None = None) -> Trace:
     """On-ground samples without an altitude (Flightradar24 writes 0 there) sit on the runway
-    (:func:`specmon.approach.ground_altitude`)."""
+    (:func:`specmon.approach.ground_altitude`); ``held``: part's altitudes and on-ground flags
+    (:class:`TrackArrays`'), to tell the usual case (no such sample) without the frame."""
+    if not datum.resolved or (held is not None and not (np.isnan(held[0]) & held[1]).any()):
+        return part
     d = part.data
-    if S.ONGROUND not in d.columns or not datum.resolved:
+    if S.ONGROUND not in d.columns:
         return part
     column = d[S.ALT]
     plain = column.dtype == np.float64  # numpy's tests then (µs), not pandas' (a setitem costs a ms)
