@@ -121,9 +121,15 @@ class Trace:
         """The columns :meth:`in_frame` adds (x, y, h, u, v, w), and the velocity basis."""
         d = self.data
         present = set(d.columns)  # one look at the column index (a pandas membership test costs µs)
+        looked_up: dict[str, pd.Series] = {}
+
+        def column(name: str) -> pd.Series:  # each looked up once (15-25 µs a lookup)
+            if name not in looked_up:
+                looked_up[name] = d[name]
+            return looked_up[name]
 
         def has(*names: str) -> bool:
-            return all(n in present and _any_value(d[n]) for n in names)
+            return all(n in present and _any_value(column(n)) for n in names)
 
         offset = datum.offset_m if datum is not None else 0.0
         pos = positions if positions is not None else frame.Positions.of(d[S.LAT], d[S.LON])
@@ -132,20 +138,24 @@ class Trace:
         out: dict[str, Any] = {S.X: x, S.Y: y, S.H: h}
         basis = "ground"
         if has(S.BODY_U, S.BODY_V, S.BODY_W):
-            out[S.U], out[S.V], out[S.W] = d[S.BODY_U].array, d[S.BODY_V].array, d[S.BODY_W].array
+            out[S.U], out[S.V], out[S.W] = column(S.BODY_U).array, column(S.BODY_V).array, column(S.BODY_W).array
             basis = "body"
         else:
-            t = d[S.TIME].to_numpy(dtype=float)
+            def times() -> np.ndarray:  # only where a derivative is taken
+                return column(S.TIME).to_numpy(dtype=float)
+
             if has(S.GROUNDSPEED, S.TRACK):
                 if S.VERTICAL_RATE in present:  # the reported rate, the altitude's where it has none
                     climb = d[S.VERTICAL_RATE].to_numpy(dtype=float, na_value=np.nan)
                     unknown = np.isnan(climb)
                     if unknown.any():
-                        climb = np.where(unknown, frame.derivative(t, h), climb)
+                        climb = np.where(unknown, frame.derivative(times(), h), climb)
                 else:
-                    climb = frame.derivative(t, h)
-                out[S.U], out[S.V], out[S.W] = frame.ground_velocity(d[S.GROUNDSPEED], d[S.TRACK], climb, runway)
+                    climb = frame.derivative(times(), h)
+                out[S.U], out[S.V], out[S.W] = frame.ground_velocity(column(S.GROUNDSPEED), column(S.TRACK), climb,
+                                                                     runway)
             else:
+                t = times()
                 out[S.U] = -frame.derivative(t, x)
                 out[S.V] = frame.derivative(t, y)
                 out[S.W] = -frame.derivative(t, h)
