@@ -21,16 +21,18 @@ def free_port(kind=socket.SOCK_DGRAM) -> int:
 
 
 def wait_bound_udp(port: int, timeout: float = 10.0) -> None:
-    """Until someone listens on 127.0.0.1:port (our own bind then fails)."""
+    """Until someone listens on 127.0.0.1:port.
+
+    Read from the kernel's socket table, not by trying to bind the port ourselves: a probe that
+    holds the port for a moment makes the monitor's own bind fail when the two coincide (exit 2,
+    "cannot open the MAVLink link"), more often the busier the machine."""
+    wanted = f":{port:04X}"  # on 127.0.0.1 or every address
     end = time.monotonic() + timeout
     while time.monotonic() < end:
-        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return
-        finally:
-            s.close()
+        with open("/proc/net/udp") as table:
+            next(table)  # the header
+            if any(line.split()[1].endswith(wanted) for line in table):
+                return
         time.sleep(0.02)
     raise TimeoutError(f"nobody listens on udp 127.0.0.1:{port}")
 

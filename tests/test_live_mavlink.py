@@ -427,12 +427,13 @@ def test_cli_live_session_with_alert(tmp_path, capsys):
     try:
         rc = main(["live", f"udp:127.0.0.1:{port}", "--runway", "KARB/06", "--vso", "48kt", "--max-gap", "1",
                    "--gate-height", f"{SYNTH_GATE_M}m",
-                   "--record", str(record), "--json", str(report), "--alert", "--plain", "--duration", "8",
+                   "--record", str(record), "--json", str(report), "--alert", "--plain", "--once", "--duration", "60",
                    "--stale-after", "0.5", "--vanish-after", "2"])
     finally:
         sender.stop()
-    out = capsys.readouterr().out
-    assert rc == 1
+    cap = capsys.readouterr()
+    out = cap.out
+    assert rc == 1, cap.out + cap.err
     assert "established on KARB/06" in out and "VIOLATED at x=" in out
     texts = [m.text for m in sender.received if m.get_type() == "STATUSTEXT"]
     assert texts and all(t.startswith("specmon:") for t in texts)

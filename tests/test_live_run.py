@@ -154,7 +154,7 @@ def test_one_bad_vehicle_does_not_end_the_session(tmp_path):
     record, report = tmp_path / "rec.tlog", tmp_path / "r.json"
     try:
         rc = main(["live", f"udp:127.0.0.1:{port}", "--runway", "KARB/06", "--vso", "48kt", "--max-gap", "1", *GATE,
-                   "--record", str(record), "--json", str(report), "--plain", "--quiet", "--duration", "7"])
+                   "--record", str(record), "--json", str(report), "--plain", "--quiet", "--once", "--duration", "60"])
     finally:
         sender.stop()
     assert rc == 0  # judged, nothing violated: not the exit 2 of an unreadable recording
