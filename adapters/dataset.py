@@ -162,8 +162,10 @@ class Dataset:
 
     def _csv_batches(self, piece: Piece):
         path = self.files[piece.file]
-        line = 2  # the header is line 1 (blank lines, which pyarrow skips, are not counted)
-        reader = _open_csv(path, self.columns, self._wanted(self.columns), piece.end)
+        numbering = CsvLines(path, piece.end)
+        row = 0  # data rows read so far
+        line = 2  # the first data row's line, for an error before any row is read
+        reader = _open_csv(path, self.columns, self._wanted(self.columns), piece.end, ds=self)
         pending = None
         while True:
             try:
@@ -176,8 +178,10 @@ class Dataset:
             frame = b.to_pandas()
             if pending is not None:
                 yield pending + (False,)
-            pending = (frame, np.arange(line, line + len(frame), dtype=np.int64))
-            line += len(frame)
+            lines = numbering.of_rows(row, len(frame))
+            pending = (frame, lines)
+            row += len(frame)
+            line = int(lines[-1]) + 1 if len(lines) else line
         if pending is not None:
             yield pending + (True,)
 
@@ -300,9 +304,11 @@ def _is_gzip(path: str) -> bool:
         return fh.read(2) == GZIP_MAGIC
 
 
-def _open_csv(path: str, names: list[str], wanted: list[str], end: int | None, typed: bool = True):
+def _open_csv(path: str, names: list[str], wanted: list[str], end: int | None, typed: bool = True,
+              ds: Dataset | None = None):
     """pyarrow's streaming reader on the file's first ``end`` bytes (:func:`_data_end`; None
-    for gzip, read whole)."""
+    for gzip, read whole).  It reads the first block at once: a bad value there is located
+    with ``ds``'s columns, as in any later block."""
     import pyarrow as pa
     import pyarrow.csv as pcsv
 
@@ -335,7 +341,7 @@ def _open_csv(path: str, names: list[str], wanted: list[str], end: int | None, t
                                                 false_values=["False", "false", "FALSE", "0", "f"],
                                                 strings_can_be_null=True))
     except (OSError, ValueError) as exc:
-        _raise_damage(path, exc, end, None)
+        _raise_damage(path, exc, end, ds)
         raise InputError(f"not a well-formed CSV table: {exc}", path) from None
 
 
@@ -358,13 +364,13 @@ def _csv_pieces(ds: Dataset) -> list[Piece]:
     pieces = []
     for i, path in enumerate(ds.files):
         end = _data_end(path, ds.findings)
-        reader = _open_csv(path, _csv_names(path), [ds.time_column], end)
+        reader = _open_csv(path, _csv_names(path), [ds.time_column], end, ds=ds)
         try:
             b = reader.read_next_batch()
         except StopIteration:
             raise InputError("no samples: the file has a header but no data rows", path, "line 2") from None
         except (OSError, ValueError) as exc:
-            _raise_damage(path, exc, end, None)
+            _raise_damage(path, exc, end, ds)
             raise InputError(f"not a well-formed CSV table: {exc}", path) from None
         t = si_columns(b.to_pandas(), np.arange(2, b.num_rows + 2), path, ds.time_column, {})[S.TIME]
         pieces.append(Piece(i, None, float(np.nanmin(t)) if np.isfinite(t).any() else -math.inf, -1, end))
@@ -405,11 +411,53 @@ def _first_nul(path: str, end: int | None, chunk: int = 16 << 20) -> tuple[int, 
 def _locate_bad_value(path: str, end: int | None, ds: Dataset) -> None:
     """Read the file again as text to name the line and column of the value pyarrow refused."""
     reader = _open_csv(path, ds.columns, ds._wanted(ds.columns), end, typed=False)
-    line = 2
+    numbering, row = CsvLines(path, end), 0
     for b in reader:
         frame = b.to_pandas()
-        si_columns(frame, np.arange(line, line + len(frame)), path, ds.time_column, ds.signals)  # raises
-        line += len(frame)
+        si_columns(frame, numbering.of_rows(row, len(frame)), path, ds.time_column, ds.signals)  # raises
+        row += len(frame)
+
+
+class CsvLines:
+    """The file's line of each data row pyarrow returns.  pyarrow skips blank lines without a
+    trace, so the n-th row is line n + 2 (after the header) only in a file without them; they
+    are found by one pass over the bytes with numpy (0.3 s of CPU for a 230 MB file, reading
+    included; Python's substring search for two newlines alone took 0.38 s)."""
+
+    def __init__(self, path: str, end: int | None, block: int = 16 << 20):
+        after: list[np.ndarray] = []  # per blank line, the data rows before it
+        lines_before = 0  # complete lines before the current block, the header included
+        blanks = 0
+        carry = b""  # an incomplete line from the block before
+        with (gzip.open(path, "rb") if end is None else open(path, "rb")) as fh:
+            pos = 0
+            while end is None or pos < end:
+                data = fh.read(block if end is None else min(block, end - pos))
+                if not data:
+                    break
+                pos += len(data)
+                data = np.frombuffer(carry + data, np.uint8)
+                ends = np.flatnonzero(data == 10)
+                carry = data[ends[-1] + 1:].tobytes() if len(ends) else data.tobytes()
+                if not len(ends):
+                    continue
+                starts = np.concatenate(([0], ends[:-1] + 1))
+                length = ends - starts
+                empty = (length == 0) | ((length == 1) & (data[starts] == 13))
+                empty[0] &= lines_before > 0  # the header is never a skipped blank line
+                index = lines_before + np.flatnonzero(empty)  # 0-based line index; 0 the header
+                if len(index):
+                    after.append(index - 1 - blanks - np.arange(len(index)))
+                    blanks += len(index)
+                lines_before += len(ends)
+        self._after = np.concatenate(after) if after else np.empty(0, np.int64)
+
+    def of_rows(self, first: int, n: int) -> np.ndarray:
+        """The lines of data rows ``first`` .. ``first + n - 1`` (0-based, as pyarrow counts them)."""
+        rows = np.arange(first, first + n, dtype=np.int64)
+        if len(self._after):
+            rows = rows + np.searchsorted(self._after, rows, side="right")
+        return rows + 2
 
 
 # --- flights: the reader's checks, and frames held in memory -----------------------------------

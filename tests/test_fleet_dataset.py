@@ -361,3 +361,44 @@ def test_a_deferred_flight_crosses_processes_sealed(opts):
         assert pd.DataFrame(again.approaches).equals(pd.DataFrame(here.approaches))  # NaN where NaN
         assert pd.Series(again.flight).equals(pd.Series(here.flight))
         assert again.approaches and not again.deferred
+
+
+@pytest.mark.parametrize("block", [5, 64, 16 << 20])
+@pytest.mark.parametrize("gz", [False, True], ids=["plain", "gzip"])
+def test_csv_rows_keep_their_lines_across_blank_lines(tmp_path, block, gz):
+    """pyarrow skips blank lines; every data row still knows its own line of the file, also
+    where a blank line straddles the reader's blocks, in a gzip file, and with CRLF endings."""
+    import gzip
+
+    from specmon.adapters.dataset import CsvLines
+
+    rng = np.random.default_rng(5)
+    text, truth = [b"time,icao24,lat"], []
+    for i in range(300):
+        for _ in range(int(rng.integers(0, 3)) if rng.random() < 0.2 else 0):
+            text.append(b"" if rng.random() < 0.5 else b"\r")
+        text.append(b"%d,abc,1.0" % i)
+        truth.append(len(text))  # 1-based line of this row
+    data = b"\n".join(text) + b"\n\n"
+    path = tmp_path / ("s.csv.gz" if gz else "s.csv")
+    path.write_bytes(gzip.compress(data) if gz else data)
+    numbering = CsvLines(str(path), None if gz else len(data), block=block)
+    got = np.concatenate([numbering.of_rows(first, 37) for first in range(0, 300, 37)])[:300]
+    assert got.tolist() == truth
+
+
+def test_a_bad_value_after_blank_lines_names_its_own_line(flights, opts, tmp_path):
+    path = tmp_path / "states.csv"
+    part = flights[flights["icao24"].isin(sorted(flights["icao24"].unique())[:3])].copy()
+    part["timestamp"] = part["timestamp"].dt.strftime("%Y-%m-%dT%H:%M:%SZ")
+    lines = part.to_csv(index=False).splitlines()
+    bad = len(lines) * 2 // 3
+    cells = lines[bad].split(",")
+    column = list(part.columns).index("altitude")
+    cells[column] = "12O0"
+    lines[bad] = ",".join(cells)
+    lines[10:10] = ["", ""]  # two blank lines before it (pyarrow skips them)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError) as err:
+        api.check_dataset([str(path)], opts, jobs=1)
+    assert f"{path}:line {bad + 3}:" in err.value.one_line() and "12O0" in err.value.one_line()
