@@ -29,3 +29,20 @@ def test_same_seed_same_trace_built_or_loaded(tmp_path, monkeypatch):
     assert len(built) > 50 and built["est_valid"].mean() > 0.9
     pd.testing.assert_frame_equal(built, loaded, check_exact=True)
     pd.testing.assert_frame_equal(built, again, check_exact=True)
+
+
+def test_same_seed_same_trace_whatever_opencvs_thread_count():
+    """OpenCV splits its loops over threads (its default: one per core); the trace must not
+    depend on how many, or the same seed would fly another approach on another machine."""
+    import cv2
+
+    before = cv2.getNumThreads()
+    try:
+        runs = []
+        for threads in (1, 4):
+            cv2.setNumThreads(threads)
+            runs.append(_run(5))
+    finally:
+        cv2.setNumThreads(before)
+    assert len(runs[0]) > 50 and runs[0]["est_valid"].mean() > 0.9
+    pd.testing.assert_frame_equal(runs[0], runs[1], check_exact=True)
