@@ -94,7 +94,15 @@ def _misfit(h: np.ndarray, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
 
 def fit_homography(src: np.ndarray, dst: np.ndarray, h0: np.ndarray | None, cfg: RegisterConfig
                    ) -> tuple[np.ndarray | None, np.ndarray]:
-    """Homography src -> dst and its inlier mask; warm-started from ``h0`` when given."""
+    """Homography src -> dst and its inlier mask; warm-started from ``h0`` when given.
+
+    OpenCV's least-squares fit runs its Levenberg-Marquardt steps on the raw pixels; on the
+    far runway's matches (a few dozen within 40 px, 300 px from the origin) it converges
+    slowly, 0.3-0.8 ms a call.  Fitted on the points shifted to their centroids (the same
+    problem) it was 1.7x faster and converged further, but it was not kept: on Table 3's
+    seeds 0-39 four runs went from satisfied to a Phi2 violation and none the other way,
+    where a 0.2 % change of the ECC's stopping threshold moved 32 of seeds 0-19's 40 traces
+    and changed no verdict.  Why is not known."""
     import cv2
 
     if len(src) < 4:
