@@ -103,3 +103,22 @@ def test_a_wrong_hand_over_pose_is_given_up_for_the_camera_track():
     assert first <= 2 * est.cfg.reacquire_frames
     after = [abs(e.pose.x - tr.x) for tr, e in out[first:] if e.valid]
     assert len(after) >= 0.9 * (len(out) - first) and max(after) < 5.0
+
+
+def test_before_the_first_pose_the_jump_gate_does_not_open_with_frames_lost():
+    # the hand-over prior's height 9 m off (a barometer 3 sigma out): at 300 m the gate is 6 m.
+    # Ten frames without the runway would open a gate on a vision pose to 18 m; the
+    # instruments' pose does not age with them, so the first poses are refused, and
+    # accepted only as a track of their own (EstimatorConfig.reacquire_frames)
+    est, sc, cam = VisionEstimator(small_stack(), Camera()), scene(), Camera()
+    poses = [perturbed(300.0 - 1.7 * i, i / 30.0) for i in range(30)]
+    est.reset(prior=poses[0].with_(h=poses[0].h + 9.0))
+    away = [p.with_(psi=40.0) for p in poses[:10]]
+    assert not any(est.process(sc.view(cam, p), i / 30.0, None, x_hint=p.x).valid for i, p in enumerate(away))
+    assert est.lost == 10
+    out = [est.process(sc.view(cam, p), (10 + i) / 30.0, None, x_hint=p.x) for i, p in enumerate(poses[10:])]
+    first = next(i for i, e in enumerate(out) if e.valid)
+    assert out[0].reason == "pose jump"
+    assert first >= est.cfg.reacquire_frames - 1
+    good = out[first]
+    assert abs(good.pose.h - poses[10 + first].h) < 1.0 and abs(good.pose.x - poses[10 + first].x) < 5.0

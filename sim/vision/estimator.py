@@ -16,8 +16,8 @@ from the paper, each measured in bench/bench_vision.py:
   accuracy guard's limits on twenty seeds (x std +21 %, h std +34 % against fff0a7d, where
   every frame's SIFT gives -1 % and -5 %);
 * without a warm start (the hand-over, three frames lost) the runway is looked for where
-  the estimator's prior pose puts it, with a margin for that pose's error, and the
-  features are fitted from that prediction: far out the region the paper's cold start
+  the estimator's prior pose puts it, with a margin for that pose's error (the features
+  are then fitted by RANSAC, not guided from that pose: see ``process``): far out the region the paper's cold start
   needs (the reference's, widened) was four to ten times larger, and SIFT on it, at the
   far references' enlargement of 3, cost 110-120 ms a frame against 10-30 ms; a run that
   starts deviated loses the runway for a hundred frames far out and paid it on each.  The
@@ -78,7 +78,7 @@ class EstimatorConfig:
     # ... there SIFT on one frame in this many (1: on every frame; 2 is 1.2x faster a run and
     # fails the Table 3 guard on x and h spread, see the module docstring)
     sift_every_far: int = 1
-    # without a warm start the runway is looked for, and the features fitted, where the pose
+    # without a warm start the runway is looked for where the pose
     # expected puts it (the prior carried to the predicted distance), this many pixels off
     # at most beyond the localiser's margin: the instruments' pose at the hand-over (AHRS yaw
     # 1° RMS, roll and pitch 0.5°, sim/instruments.py: 3° is 29 px at the default camera's
@@ -180,6 +180,16 @@ class VisionEstimator:
         # K [r1 r2 t]: its third coordinate is the depth, as the localiser's clipping needs
         return self.camera.ground_homography(expected), px
 
+    def _widen(self) -> float:
+        """How far the jump gate opens: by a quarter for each frame lost since the last good
+        pose (the aircraft has moved since it, by an x only predicted), up to 3 times.  Not
+        before the first pose after the hand-over: its reference is then the instruments' pose
+        carried to the predicted distance, whose error the frames lost do not grow.  (Opened
+        there, it let false registrations through at the hand-over, the first frames to give
+        a pose after 20-25 without: on Table 3's run with seed 17 and the barometer, 10
+        inliers at 760 m, h 11 m low, which made the barometer's bias estimate 6 m wrong.)"""
+        return min(1.0 + 0.25 * self.lost, 3.0) if self.ref_index >= 0 else 1.0
+
     def _another_track(self, pose: Pose, x_hint: float | None) -> bool:
         """Whether ``pose``, refused as a jump, continues the refused poses before it (carried
         forward by the change of the predicted distance) for ``reacquire_frames`` frames."""
@@ -233,7 +243,12 @@ class VisionEstimator:
             if roi is None:
                 return self._fail(t, "runway not in view", cold)
             pts, desc = detect(image, roi, self.stack.config.features, ref.scale)
-            reg = register(self.stack, self.best, pts, desc, self.h_ground if expected is None else expected[0], rcfg)
+            # a cold frame's features are fitted by RANSAC, not guided from the pose expected:
+            # the guided fit keeps the matches within guide_px (12 px, a warm start's error) of
+            # where that pose puts them, and the pose may be prior_px (30 px) off.  Guided, Table
+            # 3's run with seed 17 and the barometer had its first pose at 760 m, not 796 m, and
+            # that one false; Table 3 on seeds 0-19 took as much CPU either way
+            reg = register(self.stack, self.best, pts, desc, self.h_ground, rcfg)
             if reg is None and rcfg.ecc_fallback and self.h_ground is not None:
                 strict = replace(rcfg, ecc_min_correlation=rcfg.ecc_fallback_min_correlation)
                 reg = track_ecc(self.stack, self.best, image, self.h_ground, strict)
@@ -254,7 +269,7 @@ class VisionEstimator:
         expected = self.prior
         if expected is not None and x_hint is not None and math.isfinite(x_hint):
             expected = expected.with_(x=x_hint)
-        if expected is not None and _jumped(pose, expected, self.cfg, min(1.0 + 0.25 * self.lost, 3.0)):
+        if expected is not None and _jumped(pose, expected, self.cfg, self._widen()):
             if not self._another_track(pose, x_hint):
                 return self._fail(t, "pose jump", cold)
             # the new track: the reference index may have to go back to it
