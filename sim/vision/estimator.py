@@ -247,7 +247,9 @@ class VisionEstimator:
             # the guided fit keeps the matches within guide_px (12 px, a warm start's error) of
             # where that pose puts them, and the pose may be prior_px (30 px) off.  Guided, Table
             # 3's run with seed 17 and the barometer had its first pose at 760 m, not 796 m, and
-            # that one false; Table 3 on seeds 0-19 took as much CPU either way
+            # that one false.  The cost: the estimator alone on bench_vision's fixed frames 120 ->
+            # 87 frames/s (RANSAC on the far cold frames that register nowhere); Table 3's 40
+            # runs 221 -> 223 s of CPU
             reg = register(self.stack, self.best, pts, desc, self.h_ground, rcfg)
             if reg is None and rcfg.ecc_fallback and self.h_ground is not None:
                 strict = replace(rcfg, ecc_min_correlation=rcfg.ecc_fallback_min_correlation)
