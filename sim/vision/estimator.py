@@ -15,17 +15,17 @@ from the paper, each measured in bench/bench_vision.py:
   halves the far frames' SIFT (1.2x less CPU a run), widened Table 3's spread beyond the
   accuracy guard's limits on twenty seeds (x std +21 %, h std +34 % against fff0a7d, where
   every frame's SIFT gives -1 % and -5 %);
-* without a warm start (the hand-over, three frames lost) the runway is looked for where
-  the estimator's prior pose puts it, with a margin for that pose's error (the features
-  are then fitted by RANSAC, not guided from that pose: see ``process``): far out the region the paper's cold start
-  needs (the reference's, widened) was four to ten times larger, and SIFT on it, at the
-  far references' enlargement of 3, cost 110-120 ms a frame against 10-30 ms; a run that
-  starts deviated loses the runway for a hundred frames far out and paid it on each.  The
-  prior can be wrong (a false registration the jump gate let through, drifting: on Table
-  3's nominal run with seed 3 the last good pose was 39 m low, the runway never where it
-  put it, and the estimate never came back), so after ``prior_tries`` cold frames in a row
-  without a pose the reference's widened region is searched again, then again after 4, 8,
-  16, 16, ... more (``wide_gap``): it costs 130-160 ms a frame far out and, where the far
+* without a warm start (the hand-over, three frames lost) the runway is looked for where the
+  estimator's prior pose puts it, with a margin for that pose's error (the features are then
+  fitted by RANSAC, not guided from that pose: see ``process``): far out the region the
+  paper's cold start needs (the reference's, widened) was four to ten times larger, and SIFT
+  on it, at the far references' enlargement of 3, cost 110-120 ms a frame against 10-30 ms;
+  a run that starts deviated loses the runway for a hundred frames far out and paid it on
+  each. The prior can be wrong (a false registration the jump gate let through, drifting: on
+  Table 3's nominal run with seed 3 the last good pose was 39 m low, the runway never where
+  it put it, and the estimate never came back), so after ``prior_tries`` cold frames in a
+  row without a pose the reference's widened region is searched again, then again after 4,
+  8, 16, 16, ... more (``wide_gap``): it costs 130-160 ms a frame far out and, where the far
   runway is too small to register, it finds no more than the prior's region;
 * poses refused as jumps that agree with each other for ``reacquire_frames`` frames replace
   the pose they were gated against: one false registration accepted far out (11 inliers, x
