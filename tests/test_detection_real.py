@@ -150,6 +150,19 @@ def test_a_roll_out_seen_after_the_approach_makes_it_landed(tmp_path, opts):
     assert not a.datum.resolved and "no touchdown" not in a.datum.detail
 
 
+def _real_profiles() -> list[tuple[np.ndarray, np.ndarray]]:
+    """Every real approach's (altitude, distance) before the threshold, as the glide-path fit
+    sees them."""
+    runs = []
+    for path in REAL:
+        (trace,) = read_tracks(path)
+        for a in check_trace(trace, CheckOptions(spec=load_spec("paper"), aircraft=profile("A320"))).approaches:
+            d = a.approach_trace.data
+            keep = (d.x.to_numpy(float) > 0) & np.isfinite(d.alt.to_numpy(float))
+            runs.append((d.alt.to_numpy(float)[keep], d.x.to_numpy(float)[keep]))
+    return runs
+
+
 def test_theil_sen_slope_is_scipys_on_real_approaches_and_on_ties():
     """The glide-path slope (written out for speed) is scipy's Theil-Sen estimate to the bit: on
     every real approach's altitude against distance (25-ft steps: many equal slopes) and on
@@ -158,13 +171,7 @@ def test_theil_sen_slope_is_scipys_on_real_approaches_and_on_ties():
 
     from specmon.glidepath import theil_sen_slope
 
-    runs = []
-    for path in REAL:
-        (trace,) = read_tracks(path)
-        for a in check_trace(trace, CheckOptions(spec=load_spec("paper"), aircraft=profile("A320"))).approaches:
-            d = a.approach_trace.data
-            keep = (d.x.to_numpy(float) > 0) & np.isfinite(d.alt.to_numpy(float))
-            runs.append((d.alt.to_numpy(float)[keep], d.x.to_numpy(float)[keep]))
+    runs = _real_profiles()
     rng = np.random.default_rng(5)
     x = np.repeat(rng.uniform(0, 8000, 40), 3)  # each distance three times
     runs.append((np.round(x * 0.05 + rng.normal(0, 10, len(x)), 0), x))
@@ -182,13 +189,7 @@ def test_theil_sen_climb_test_without_the_median_decides_as_the_median():
     the limit, just above and just below it, with odd and even numbers of slopes and ties."""
     from specmon.glidepath import CLIMB_SLOPE, theil_sen_slope
 
-    runs = []
-    for path in REAL:
-        (trace,) = read_tracks(path)
-        for a in check_trace(trace, CheckOptions(spec=load_spec("paper"), aircraft=profile("A320"))).approaches:
-            d = a.approach_trace.data
-            keep = (d.x.to_numpy(float) > 0) & np.isfinite(d.alt.to_numpy(float))
-            runs.append((d.alt.to_numpy(float)[keep], d.x.to_numpy(float)[keep]))
+    runs = _real_profiles()
     rng = np.random.default_rng(11)
     for n in (5, 6, 7, 40, 41):
         for slope in (CLIMB_SLOPE * 1.5, CLIMB_SLOPE, CLIMB_SLOPE * (1 + 1e-12), CLIMB_SLOPE * 0.5, 0.05):
