@@ -270,7 +270,13 @@ def _executor(scheduler: str | None, jobs: int | None, opts: CheckOptions):
         shared = client.scatter(opts, broadcast=True)
 
         def submit(fn, traces, hints):
-            return client.submit(fn, traces, shared, hints, pure=False)
+            # the flights go to a worker as data of their own, the task names them: a task's
+            # message is kept in the scheduler's and the client's logs of recent messages
+            # (distributed.admin.low-level-log-length, 1000 each), with its flights in it when
+            # they are its arguments: about 16,000 flights held on a LocalCluster (550 against
+            # 335 MB for 2800 flights; 2.3 GB peak for 100,000)
+            [flights] = client.scatter([traces], hash=False)
+            return client.submit(fn, flights, shared, hints, pure=False)
 
         own = not isinstance(scheduler, Client)
         return submit, (client.close if own else (lambda: None)), _workers(client)

@@ -198,6 +198,14 @@ def test_dask_local_cluster_gives_the_local_results(dataset, opts, local):
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                                   silence_logs=40) as cluster, distributed.Client(cluster) as client:
         res = api.check_dataset([str(dataset)], opts, scheduler=client, batch_flights=8)
+        # the scheduler (in this process) and the client keep their recent messages: the
+        # flights must not be in them, or a long run holds thousands (2.3 GB at 100,000)
+        import gc
+
+        from specmon.trace import Trace
+
+        gc.collect()
+        assert sum(isinstance(o, Trace) for o in gc.get_objects()) == 0
     pd.testing.assert_frame_equal(res.approaches.drop(columns=["file"]), local.approaches.drop(columns=["file"]),
                                   check_dtype=False)
 
