@@ -382,7 +382,7 @@ def speed_ratio(t, lat, lon, speed, airborne=None) -> float | None:
 
 def airborne_samples(data) -> np.ndarray:
     """Samples not flagged on the ground (an unknown flag counts as airborne); ``data``: a
-    DataFrame or a mapping of signal arrays (:func:`check_unit_columns`)."""
+    DataFrame or a mapping of signal arrays (:func:`check_units`)."""
     if S.ONGROUND not in data:
         return np.ones(len(data[S.TIME]), bool)
     flag = data[S.ONGROUND]
@@ -432,15 +432,11 @@ def _floats(data, name: str) -> np.ndarray:
         pd.array(column).to_numpy(float, na_value=np.nan)
 
 
-def check_speed_units(trace: Trace, column: str, unit: str, path: str) -> None:
+def check_speed_units(d, column: str, unit: str, path: str) -> None:
     """Ground speed that disagrees with the distance between positions by more than ±40 %
-    cannot be in ``unit``; name the unit it matches.  Only airborne samples decide."""
-    speed_unit_check(trace.data, column, unit, path)
-
-
-def speed_unit_check(d, column: str, unit: str, path: str) -> None:
-    """:func:`check_speed_units` on a DataFrame or a mapping of signal arrays (a fleet's
-    flight before its DataFrame is built: each DataFrame column looked up costs 15-25 µs)."""
+    cannot be in ``unit``; name the unit it matches.  Only airborne samples decide.  ``d``: a
+    trace's DataFrame or a mapping of signal arrays (a fleet's flight before its DataFrame is
+    built: each DataFrame column looked up costs 15-25 µs)."""
     if S.GROUNDSPEED not in d:
         return
     speed = _floats(d, S.GROUNDSPEED)
@@ -467,15 +463,10 @@ def speed_unit_check(d, column: str, unit: str, path: str) -> None:
 LENGTH_UNITS = {"m": 1.0, "ft": 0.3048}
 
 
-def check_altitude_units(trace: Trace, alt_column: str, alt_unit: str, rate_column: str,
-                         path: str) -> None:
+def check_altitude_units(d, alt_column: str, alt_unit: str, rate_column: str, path: str) -> None:
     """Altitude change against the integrated vertical rate: a ratio near 0.3 or 3.3 means
-    one of them is in metres where feet were expected (or the reverse)."""
-    altitude_unit_check(trace.data, alt_column, alt_unit, rate_column, path)
-
-
-def altitude_unit_check(d, alt_column: str, alt_unit: str, rate_column: str, path: str) -> None:
-    """:func:`check_altitude_units` on a DataFrame or a mapping of signal arrays."""
+    one of them is in metres where feet were expected (or the reverse).  ``d``: a trace's
+    DataFrame or a mapping of signal arrays."""
     if S.VERTICAL_RATE not in d or S.ALT not in d:
         return
     ratio = climb_ratio(_floats(d, S.TIME), _floats(d, S.ALT), _floats(d, S.VERTICAL_RATE))
@@ -585,20 +576,16 @@ def si_columns(frame: pd.DataFrame, lines: np.ndarray, path: str, time_column: s
     return columns
 
 
-def check_units(trace: Trace, signals: dict[str, Column], path: str) -> None:
+def check_units(part, signals: dict[str, Column], path: str) -> None:
     """The cheap unit checks of one aircraft's samples: speed against positions, altitude
-    against the vertical rate, and the altitude's range."""
-    check_unit_columns(trace.data, signals, path)
-
-
-def check_unit_columns(part, signals: dict[str, Column], path: str) -> None:
-    """:func:`check_units` on a DataFrame or a mapping of signal arrays (SI units, floats or
-    the on-ground flag): a fleet's flight is checked on the cutter's arrays."""
+    against the vertical rate, and the altitude's range.  ``part``: a trace's DataFrame or a
+    mapping of signal arrays (SI units, floats or the on-ground flag): a fleet's flight is
+    checked on the cutter's arrays."""
     speed = signals.get(S.GROUNDSPEED)
     if speed and speed.unit in SPEED_UNITS:
-        speed_unit_check(part, speed.name, speed.unit, path)
+        check_speed_units(part, speed.name, speed.unit, path)
     if S.ALT in signals and S.VERTICAL_RATE in signals and signals[S.ALT].unit in LENGTH_UNITS:
-        altitude_unit_check(part, signals[S.ALT].name, signals[S.ALT].unit, signals[S.VERTICAL_RATE].name, path)
+        check_altitude_units(part, signals[S.ALT].name, signals[S.ALT].unit, signals[S.VERTICAL_RATE].name, path)
     if S.ALT in part and signals.get(S.ALT) and signals[S.ALT].unit in LENGTH_UNITS:
         check_altitude_range(_floats(part, S.ALT), signals[S.ALT].name, signals[S.ALT].unit, path)
 
@@ -628,7 +615,7 @@ def traces_from_table(table: Table, path: str, fmt: str, time_column: str,
         trace = Trace(part, source=path, format=fmt, aircraft=aircraft, alt_datum=alt_datum,
                       meta=dict(meta or {}))
         try:
-            check_units(trace, signals, path)
+            check_units(trace.data, signals, path)
         except InputError as exc:
             if len(groups) == 1:
                 raise

@@ -41,7 +41,7 @@ from specmon import signals as S
 from specmon.errors import InputError
 from specmon.fleet import Batch, FlightCutter
 
-from ._common import GZIP_MAGIC, Column, check_unit_columns, content_end, padding_finding, si_columns
+from ._common import GZIP_MAGIC, Column, check_units, content_end, padding_finding, si_columns
 from .opensky import CONVENTIONS, PARQUET_MAGIC, TEXT, convention
 
 DATASET_SUFFIXES = (".parquet", ".pq", ".csv", ".csv.gz")
@@ -467,7 +467,7 @@ def flight_check(ds: Dataset):
     signals = ds.signals
 
     def check(trace, columns=None) -> None:
-        check_unit_columns(trace.data if columns is None else columns, signals, trace.source)
+        check_units(trace.data if columns is None else columns, signals, trace.source)
     return check
 
 

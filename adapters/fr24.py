@@ -58,7 +58,7 @@ def read(path: str) -> Trace:
     trace = Trace(pd.DataFrame(columns), source=path, format="fr24",
                   aircraft={"callsign": callsign} if callsign else {}, alt_datum="pressure",
                   meta={"ground_marker": "Altitude 0 read as on ground (alt NaN)", "adsb": True})
-    check_speed_units(trace, "Speed", "kt", path)
+    check_speed_units(trace.data, "Speed", "kt", path)
     check_altitude_range(alt, "Altitude", "ft", path)
     return finish(trace, path, table.findings)
 

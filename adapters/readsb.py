@@ -190,8 +190,8 @@ def trace_from_document(doc: dict, path: str, findings: list[Finding]) -> Trace:
 
     trace = Trace(data, source=path, format="readsb", aircraft=_aircraft(doc, rows), alt_datum="pressure",
                   meta=_meta(doc, rows, flags_int, lines))
-    check_speed_units(trace, "field 5 (ground speed)", "kt", path)
-    check_altitude_units(trace, "field 4 (altitude)", "ft", "field 8 (vertical rate)", path)
+    check_speed_units(trace.data, "field 5 (ground speed)", "kt", path)
+    check_altitude_units(trace.data, "field 4 (altitude)", "ft", "field 8 (vertical rate)", path)
     return finish(trace, path, findings)
 
 
