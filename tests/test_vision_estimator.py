@@ -122,3 +122,31 @@ def test_before_the_first_pose_the_jump_gate_does_not_open_with_frames_lost():
     assert first >= est.cfg.reacquire_frames - 1
     good = out[first]
     assert abs(good.pose.h - poses[10 + first].h) < 1.0 and abs(good.pose.x - poses[10 + first].x) < 5.0
+
+
+def test_cold_frames_are_fitted_by_ransac_only_before_the_first_pose(monkeypatch):
+    # before the first pose after the hand-over the pose expected is the instruments' (up to
+    # 30 px off): no guide, RANSAC; after a loss it is the last vision pose (10 px): the
+    # guided fit, started from that pose's ground homography
+    import specmon.sim.vision.estimator as estimator
+
+    guides = []
+    real = estimator.register
+
+    def recording(stack, best, pts, desc, h_ground_prev, cfg):
+        guides.append(h_ground_prev)
+        return real(stack, best, pts, desc, h_ground_prev, cfg)
+
+    monkeypatch.setattr(estimator, "register", recording)
+    est, sc, cam = VisionEstimator(small_stack(), Camera()), scene(), Camera()
+    poses = [perturbed(300.0 - 1.7 * i, i / 30.0) for i in range(12)]
+    est.reset(prior=poses[0])
+    first = est.process(sc.view(cam, poses[0]), 0.0, None, x_hint=poses[0].x)
+    assert first.valid and guides == [None]
+    for i, p in enumerate(poses[1:5], 1):  # looking away: lost, then cold
+        assert not est.process(sc.view(cam, p.with_(psi=40.0)), i / 30.0, None, x_hint=p.x).valid
+    assert est.h_ground is None and est.ref_index >= 0
+    guides.clear()
+    back = est.process(sc.view(cam, poses[5]), 5 / 30.0, None, x_hint=poses[5].x)
+    assert back.valid and len(guides) == 1 and guides[0] is not None
+    assert np.allclose(guides[0], cam.ground_homography(first.pose_vision.with_(x=poses[5].x)))

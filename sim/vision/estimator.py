@@ -16,17 +16,18 @@ from the paper, each measured in bench/bench_vision.py:
   accuracy guard's limits on twenty seeds (x std +21 %, h std +34 % against fff0a7d, where
   every frame's SIFT gives -1 % and -5 %);
 * without a warm start (the hand-over, three frames lost) the runway is looked for where the
-  estimator's prior pose puts it, with a margin for that pose's error (the features are then
-  fitted by RANSAC, not guided from that pose: see ``process``): far out the region the
-  paper's cold start needs (the reference's, widened) was four to ten times larger, and SIFT
-  on it, at the far references' enlargement of 3, cost 110-120 ms a frame against 10-30 ms;
-  a run that starts deviated loses the runway for a hundred frames far out and paid it on
-  each. The prior can be wrong (a false registration the jump gate let through, drifting: on
-  Table 3's nominal run with seed 3 the last good pose was 39 m low, the runway never where
-  it put it, and the estimate never came back), so after ``prior_tries`` cold frames in a
-  row without a pose the reference's widened region is searched again, then again after 4,
-  8, 16, 16, ... more (``wide_gap``): it costs 130-160 ms a frame far out and, where the far
-  runway is too small to register, it finds no more than the prior's region;
+  estimator's prior pose puts it, with a margin for that pose's error (before the first pose
+  after the hand-over the features are then fitted by RANSAC, after it guided from that
+  pose: see ``process``): far out the region the paper's cold start needs (the reference's,
+  widened) was four to ten times larger, and SIFT on it, at the far references' enlargement
+  of 3, cost 110-120 ms a frame against 10-30 ms; a run that starts deviated loses the
+  runway for a hundred frames far out and paid it on each. The prior can be wrong (a false
+  registration the jump gate let through, drifting: on Table 3's nominal run with seed 3 the
+  last good pose was 39 m low, the runway never where it put it, and the estimate never came
+  back), so after ``prior_tries`` cold frames in a row without a pose the reference's
+  widened region is searched again, then again after 4, 8, 16, 16, ... more (``wide_gap``):
+  it costs 130-160 ms a frame far out and, where the far runway is too small to register, it
+  finds no more than the prior's region;
 * poses refused as jumps that agree with each other for ``reacquire_frames`` frames replace
   the pose they were gated against: one false registration accepted far out (11 inliers, x
   21 m short) otherwise made every later frame a "jump" and the estimate never recovered.
@@ -243,14 +244,19 @@ class VisionEstimator:
             if roi is None:
                 return self._fail(t, "runway not in view", cold)
             pts, desc = detect(image, roi, self.stack.config.features, ref.scale)
-            # a cold frame's features are fitted by RANSAC, not guided from the pose expected:
-            # the guided fit keeps the matches within guide_px (12 px, a warm start's error) of
-            # where that pose puts them, and the pose may be prior_px (30 px) off.  Guided, Table
-            # 3's run with seed 17 and the barometer had its first pose at 760 m, not 796 m, and
-            # that one false.  The cost: the estimator alone on bench_vision's fixed frames 120 ->
-            # 87 frames/s (RANSAC on the far cold frames that register nowhere); Table 3's 40
-            # runs 221 -> 223 s of CPU
-            reg = register(self.stack, self.best, pts, desc, self.h_ground, rcfg)
+            # before the first pose after the hand-over a cold frame's features are fitted by
+            # RANSAC, not guided from the pose expected: the guided fit keeps the matches within
+            # guide_px (12 px, a warm start's error) of where that pose puts them, and the
+            # instruments' pose may be prior_px[0] (30 px) off.  Guided, Table 3's run with seed
+            # 17 and the barometer had its first pose at 760 m, not 796 m, and that one false.
+            # After a first pose the pose expected is the last vision pose (prior_px[1], 10 px
+            # off, within guide_px) and the guided fit is kept: RANSAC there is paid on every
+            # cold frame of a long loss, and the guard did not need it (Table 3 seeds 0-19:
+            # every verdict fff0a7d's, each entry within its limit)
+            guide = self.h_ground
+            if guide is None and expected is not None and self.ref_index >= 0:
+                guide = expected[0]
+            reg = register(self.stack, self.best, pts, desc, guide, rcfg)
             if reg is None and rcfg.ecc_fallback and self.h_ground is not None:
                 strict = replace(rcfg, ecc_min_correlation=rcfg.ecc_fallback_min_correlation)
                 reg = track_ecc(self.stack, self.best, image, self.h_ground, strict)
