@@ -85,3 +85,47 @@ def test_a_stack_stored_on_disk_loads_bit_for_bit(tmp_path, monkeypatch):
     path.write_bytes(path.read_bytes()[:1000])  # truncated
     stackstore.stored_stack(karb(), Camera(), 0, cfg, build)
     assert len(built) == 2
+
+
+def test_the_stack_folder_keeps_the_stacks_used_last(tmp_path, monkeypatch):
+    import fcntl
+    import os
+    import time
+
+    from specmon.sim.vision import stackstore
+
+    now = 1.0e9
+    folder = tmp_path / "vision"
+    folder.mkdir()
+    for i in range(6):  # stack-0 used last, stack-5 first
+        path = folder / f"stack-{i}.npz"
+        path.write_bytes(b"x")
+        path.with_suffix(".lock").write_bytes(b"")
+        os.utime(path, (now - 3600.0 * i, now - 3600.0 * i))
+    old = folder / "stack-old.npz"  # used 40 days ago
+    old.write_bytes(b"x")
+    os.utime(old, (now - 40 * 86400.0, now - 40 * 86400.0))
+    half = folder / "abc.tmp"  # a write left half done two hours ago
+    half.write_bytes(b"x")
+    os.utime(half, (now - 7200.0, now - 7200.0))
+    with open(folder / "stack-4.lock", "a") as held:  # another process loading stack-4
+        fcntl.flock(held, fcntl.LOCK_EX)
+        removed = stackstore.prune(folder, keep=3, now=now)
+    left = sorted(p.name for p in folder.iterdir())
+    assert sorted(p.name for p in removed) == ["abc.tmp", "stack-3.npz", "stack-5.npz", "stack-old.npz"]
+    assert left == ["stack-0.lock", "stack-0.npz", "stack-1.lock", "stack-1.npz", "stack-2.lock", "stack-2.npz",
+                    "stack-4.lock", "stack-4.npz"]
+    # stored_stack prunes after storing, and a stack loaded counts as used
+    for i in (0, 1, 2, 4):
+        t = time.time() - 3600.0 * (i + 1)
+        os.utime(folder / f"stack-{i}.npz", (t, t))
+    monkeypatch.setenv("SPECMON_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(stackstore, "KEEP", 2)
+    cfg = StackConfig(x_max_m=60.0, x_min_m=40.0)
+    build = lambda: build_stack(karb(), Camera(), scene(), cfg)  # noqa: E731
+    stackstore.stored_stack(karb(), Camera(), 0, cfg, build)
+    mine = stackstore.stack_path(karb(), Camera(), 0, cfg)
+    assert sorted(p.name for p in folder.glob("stack-*.npz")) == sorted(["stack-0.npz", mine.name])
+    os.utime(mine, (now, now))  # long unused, then loaded: used now
+    stackstore.stored_stack(karb(), Camera(), 0, cfg, build)
+    assert mine.stat().st_mtime > now + 1.0

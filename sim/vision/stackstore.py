@@ -12,6 +12,12 @@ it (an exclusive lock on a file beside it) rather than build it too.
 The directory: ``$SPECMON_CACHE_DIR``, else ``$XDG_CACHE_HOME/specmon``, else
 ``~/.cache/specmon``; its ``vision/`` folder.  Where it cannot be written the stack is built
 in memory as before; the files can be deleted at any time.
+
+Every change to the code or the configuration makes a new file (about 20 MB for KARB 06),
+so the folder is pruned when a stack is stored (:func:`prune`): the ``KEEP`` stacks used
+last are kept, and of those only the ones used within ``MAX_AGE_S``; a stack is "used" when
+it is stored or loaded (its file's modification time).  A stack another process holds
+(its lock taken) is never removed.
 """
 
 from __future__ import annotations
@@ -32,6 +38,11 @@ from .references import Reference, ReferenceStack, StackConfig
 
 #: format of the files; part of the digest
 FORMAT = 1
+#: stacks kept in the folder, the ones used last (a campaign uses one; a few runways or
+#: cameras at once, and the files of the code before an update, fit beside it)
+KEEP = 8
+#: a stack not used for this long is removed even when fewer are kept
+MAX_AGE_S = 30 * 24 * 3600.0
 
 
 def cache_dir() -> Path:
@@ -76,15 +87,89 @@ def stored_stack(runway, camera: Camera, scene_seed: int, config: StackConfig,
     with _locked(path.with_suffix(".lock")):
         if path.exists():
             try:
-                return load_stack(path, config, scene)
+                stack = load_stack(path, config, scene)
             except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):  # damaged: build it again
                 pass
+            else:
+                _touch(path)
+                return stack
         stack = build()
         try:
             save_stack(stack, path, scene)
         except OSError:
+            return stack
+    prune(path.parent)
+    return stack
+
+
+def _touch(path: Path) -> None:
+    """Mark the file used now (its modification time): :func:`prune` keeps the stacks used last."""
+    try:
+        os.utime(path)
+    except OSError:
+        pass
+
+
+def prune(directory: Path, keep: int | None = None, max_age_s: float | None = None,
+          now: float | None = None) -> list[Path]:
+    """Remove the stack files of ``directory`` beyond the ``keep`` (default ``KEEP``) used last
+    and those not used for ``max_age_s`` (default ``MAX_AGE_S``), with their locks, and writes
+    left half done (``.tmp``) older than an hour; the files removed.  A stack whose lock
+    another process holds is left."""
+    import time
+
+    keep = KEEP if keep is None else keep
+    max_age_s = MAX_AGE_S if max_age_s is None else max_age_s
+    now = time.time() if now is None else now
+    stacks = []
+    for path in directory.glob("stack-*.npz"):
+        try:
+            stacks.append((path.stat().st_mtime, path))
+        except OSError:  # removed meanwhile
             pass
-        return stack
+    stacks.sort(key=lambda s: (-s[0], s[1].name))
+    removed = []
+    for rank, (used, path) in enumerate(stacks):
+        if rank < keep and now - used <= max_age_s:
+            continue
+        if _remove_unlocked(path):
+            removed.append(path)
+    for tmp in directory.glob("*.tmp"):
+        try:
+            if now - tmp.stat().st_mtime > 3600.0:
+                tmp.unlink()
+                removed.append(tmp)
+        except OSError:
+            pass
+    return removed
+
+
+def _remove_unlocked(path: Path) -> bool:
+    """Remove a stack file and its lock unless another process holds the lock (is loading or
+    building that stack).  A process that opened the lock but has not taken it yet then locks
+    a file no longer in the folder: at worst it and another build the same stack, each
+    writing it whole (:func:`save_stack`)."""
+    lock = path.with_suffix(".lock")
+    try:
+        import fcntl
+    except ImportError:
+        fcntl = None
+    try:
+        fh = open(lock, "a")
+    except OSError:
+        return False
+    with fh:
+        if fcntl is not None:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:  # held: in use
+                return False
+        try:
+            path.unlink()
+        except OSError:
+            return False
+        lock.unlink(missing_ok=True)
+    return True
 
 
 @contextmanager
