@@ -150,3 +150,20 @@ def test_cold_frames_are_fitted_by_ransac_only_before_the_first_pose(monkeypatch
     back = est.process(sc.view(cam, poses[5]), 5 / 30.0, None, x_hint=poses[5].x)
     assert back.valid and len(guides) == 1 and guides[0] is not None
     assert np.allclose(guides[0], cam.ground_homography(first.pose_vision.with_(x=poses[5].x)))
+
+
+def test_a_refused_pose_not_continued_is_forgotten():
+    # a refused pose is where the next cold frames look for the runway; when no refused pose
+    # continues it for EstimatorConfig.reacquire_frames frames it is stale and the prior is
+    # used again (kept, a false pose refused once moved every later cold search to its region)
+    est, sc, cam = VisionEstimator(small_stack(), Camera()), scene(), Camera()
+    x = 300.0
+    est.reset(prior=perturbed(x, 0.0).with_(x=x + 60.0))  # 60 m off: the first pose is refused
+    e = est.process(sc.view(cam, perturbed(x, 0.0)), 0.0, None, x_hint=x + 60.0)
+    assert e.reason == "pose jump" and est.candidate is not None
+    away = perturbed(x, 0.0).with_(psi=40.0)
+    for i in range(1, est.cfg.reacquire_frames):
+        assert not est.process(sc.view(cam, away), i / 30.0, None, x_hint=x + 60.0).valid
+        assert est.candidate is not None
+    assert not est.process(sc.view(cam, away), 1.0, None, x_hint=x + 60.0).valid
+    assert est.candidate is None

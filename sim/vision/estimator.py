@@ -63,7 +63,8 @@ class EstimatorConfig:
     jump_yh: tuple[float, float] = (3.0, 0.01)
     # poses refused as jumps that agree with each other for this many frames in a row are a
     # track of their own: the gate's reference (the last good pose, or the hand-over prior)
-    # was the wrong one, and the estimator takes the new track
+    # was the wrong one, and the estimator takes the new track; a track not continued for
+    # this many frames is forgotten
     reacquire_frames: int = 5
     # SIFT registration on one frame in this many; on the others, while the landmarks are
     # tracked, the intensity alignment alone from where the tracker predicts them (1: SIFT
@@ -131,6 +132,7 @@ class VisionEstimator:
         self.lost = 0
         self.tracker.reset()
         self.candidate: tuple[Pose, float, int] | None = None  # refused pose, its x_hint, frames agreeing
+        self.candidate_age = 0  # frames since the last refused pose
         self.ref_index = -1  # of the last good frame
         self.since_sift = 0  # frames tracked since the last SIFT registration
         self.cold_misses = 0  # cold frames in a row without a pose
@@ -167,7 +169,8 @@ class VisionEstimator:
         pixels it may be off; None with a warm start, no prior, or when the widened region is due.
 
         The pose expected is the track of refused poses when there is one (the runway was
-        seen there: a wrong prior is left for it), else the prior, carried to ``x_hint``."""
+        seen there: a wrong prior is left for it; forgotten after ``reacquire_frames`` frames
+        without a refused pose), else the prior, carried to ``x_hint``."""
         if self.h_ground is not None or self.prior is None or self.cold_misses >= self.wide_at:
             return None
         hint = x_hint if x_hint is not None and math.isfinite(x_hint) else None
@@ -200,12 +203,20 @@ class VisionEstimator:
             last, last_hint, count = self.candidate
             if not _jumped(pose, last.with_(x=last.x + hint - last_hint), self.cfg):
                 n = count + 1
-        self.candidate = (pose, hint, n)
+        self.candidate, self.candidate_age = (pose, hint, n), 0
         return n >= self.cfg.reacquire_frames
 
     def _fail(self, t: float, reason: str, cold: bool = False) -> Estimate:
         self.lost += 1
         self.cold_misses += cold
+        if reason != "pose jump":  # (a refused pose has just renewed the candidate)
+            self.candidate_age += 1
+            if self.candidate_age >= self.cfg.reacquire_frames:
+                # not continued for as many frames as it takes to replace the gate's reference:
+                # stale.  Kept, a false pose refused once sent every later cold frame's search
+                # where it put the runway: on bench_vision's ideal fixed frames a 329 x 216 px
+                # region (SIFT at the far enlargement of 3: 400 ms a frame) for 30 frames
+                self.candidate = None
         if self.lost >= self.cfg.lost_frames_cold:
             # drop the warm start, keep the last good pose: it still gates (more loosely) what comes next
             self.h_ground = None
