@@ -31,6 +31,8 @@ from the paper, each measured in bench/bench_vision.py:
 * poses refused as jumps that agree with each other for ``reacquire_frames`` frames replace
   the pose they were gated against: one false registration accepted far out (11 inliers, x
   21 m short) otherwise made every later frame a "jump" and the estimate never recovered.
+  A refused pose that none continues for as many frames is forgotten: the cold frames look
+  for the runway where the track of refused poses puts it.
 """
 
 from __future__ import annotations
