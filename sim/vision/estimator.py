@@ -16,20 +16,23 @@ from the paper, each measured in bench/bench_vision.py:
   accuracy guard's limits on twenty seeds (x std +21 %, h std +34 % against fff0a7d, where
   every frame's SIFT gives -1 % and -5 %);
 * without a warm start (the hand-over, three frames lost) the runway is looked for where the
-  estimator's prior pose puts it, with a margin for that pose's error (the features are then
-  fitted by RANSAC, not guided from that pose: see ``process``): far out the region the
-  paper's cold start needs (the reference's, widened) was four to ten times larger, and SIFT
-  on it, at the far references' enlargement of 3, cost 110-120 ms a frame against 10-30 ms;
-  a run that starts deviated loses the runway for a hundred frames far out and paid it on
-  each. The prior can be wrong (a false registration the jump gate let through, drifting: on
-  Table 3's nominal run with seed 3 the last good pose was 39 m low, the runway never where
-  it put it, and the estimate never came back), so after ``prior_tries`` cold frames in a
-  row without a pose the reference's widened region is searched again, then again after 4,
-  8, 16, 16, ... more (``wide_gap``): it costs 130-160 ms a frame far out and, where the far
-  runway is too small to register, it finds no more than the prior's region;
+  estimator's prior pose puts it, with a margin for that pose's error (before the first pose
+  after the hand-over the features are then fitted by RANSAC, after it guided from that
+  pose: see ``process``): far out the region the paper's cold start needs (the reference's,
+  widened) was four to ten times larger, and SIFT on it, at the far references' enlargement
+  of 3, cost 110-120 ms a frame against 10-30 ms; a run that starts deviated loses the
+  runway for a hundred frames far out and paid it on each. The prior can be wrong (a false
+  registration the jump gate let through, drifting: on Table 3's nominal run with seed 3 the
+  last good pose was 39 m low, the runway never where it put it, and the estimate never came
+  back), so after ``prior_tries`` cold frames in a row without a pose the reference's
+  widened region is searched again, then again after 4, 8, 16, 16, ... more (``wide_gap``):
+  it costs 130-160 ms a frame far out and, where the far runway is too small to register, it
+  finds no more than the prior's region;
 * poses refused as jumps that agree with each other for ``reacquire_frames`` frames replace
   the pose they were gated against: one false registration accepted far out (11 inliers, x
   21 m short) otherwise made every later frame a "jump" and the estimate never recovered.
+  A refused pose that none continues for as many frames is forgotten: the cold frames look
+  for the runway where the track of refused poses puts it.
 """
 
 from __future__ import annotations
@@ -62,7 +65,8 @@ class EstimatorConfig:
     jump_yh: tuple[float, float] = (3.0, 0.01)
     # poses refused as jumps that agree with each other for this many frames in a row are a
     # track of their own: the gate's reference (the last good pose, or the hand-over prior)
-    # was the wrong one, and the estimator takes the new track
+    # was the wrong one, and the estimator takes the new track; a track not continued for
+    # this many frames is forgotten
     reacquire_frames: int = 5
     # SIFT registration on one frame in this many; on the others, while the landmarks are
     # tracked, the intensity alignment alone from where the tracker predicts them (1: SIFT
@@ -130,6 +134,7 @@ class VisionEstimator:
         self.lost = 0
         self.tracker.reset()
         self.candidate: tuple[Pose, float, int] | None = None  # refused pose, its x_hint, frames agreeing
+        self.candidate_age = 0  # frames since the last refused pose
         self.ref_index = -1  # of the last good frame
         self.since_sift = 0  # frames tracked since the last SIFT registration
         self.cold_misses = 0  # cold frames in a row without a pose
@@ -166,7 +171,8 @@ class VisionEstimator:
         pixels it may be off; None with a warm start, no prior, or when the widened region is due.
 
         The pose expected is the track of refused poses when there is one (the runway was
-        seen there: a wrong prior is left for it), else the prior, carried to ``x_hint``."""
+        seen there: a wrong prior is left for it; forgotten after ``reacquire_frames`` frames
+        without a refused pose), else the prior, carried to ``x_hint``."""
         if self.h_ground is not None or self.prior is None or self.cold_misses >= self.wide_at:
             return None
         hint = x_hint if x_hint is not None and math.isfinite(x_hint) else None
@@ -199,12 +205,20 @@ class VisionEstimator:
             last, last_hint, count = self.candidate
             if not _jumped(pose, last.with_(x=last.x + hint - last_hint), self.cfg):
                 n = count + 1
-        self.candidate = (pose, hint, n)
+        self.candidate, self.candidate_age = (pose, hint, n), 0
         return n >= self.cfg.reacquire_frames
 
     def _fail(self, t: float, reason: str, cold: bool = False) -> Estimate:
         self.lost += 1
         self.cold_misses += cold
+        if reason != "pose jump":  # (a refused pose has just renewed the candidate)
+            self.candidate_age += 1
+            if self.candidate_age >= self.cfg.reacquire_frames:
+                # not continued for as many frames as it takes to replace the gate's reference:
+                # stale.  Kept, a false pose refused once sent every later cold frame's search
+                # where it put the runway: on bench_vision's ideal fixed frames a 329 x 216 px
+                # region (SIFT at the far enlargement of 3: 400 ms a frame) for 30 frames
+                self.candidate = None
         if self.lost >= self.cfg.lost_frames_cold:
             # drop the warm start, keep the last good pose: it still gates (more loosely) what comes next
             self.h_ground = None
@@ -243,14 +257,19 @@ class VisionEstimator:
             if roi is None:
                 return self._fail(t, "runway not in view", cold)
             pts, desc = detect(image, roi, self.stack.config.features, ref.scale)
-            # a cold frame's features are fitted by RANSAC, not guided from the pose expected:
-            # the guided fit keeps the matches within guide_px (12 px, a warm start's error) of
-            # where that pose puts them, and the pose may be prior_px (30 px) off.  Guided, Table
-            # 3's run with seed 17 and the barometer had its first pose at 760 m, not 796 m, and
-            # that one false.  The cost: the estimator alone on bench_vision's fixed frames 120 ->
-            # 87 frames/s (RANSAC on the far cold frames that register nowhere); Table 3's 40
-            # runs 221 -> 223 s of CPU
-            reg = register(self.stack, self.best, pts, desc, self.h_ground, rcfg)
+            # before the first pose after the hand-over a cold frame's features are fitted by
+            # RANSAC, not guided from the pose expected: the guided fit keeps the matches within
+            # guide_px (12 px, a warm start's error) of where that pose puts them, and the
+            # instruments' pose may be prior_px[0] (30 px) off.  Guided, Table 3's run with seed
+            # 17 and the barometer had its first pose at 760 m, not 796 m, and that one false.
+            # After a first pose the pose expected is the last vision pose (prior_px[1], 10 px
+            # off, within guide_px) and the guided fit is kept: RANSAC there is paid on every
+            # cold frame of a long loss, and the guard did not need it (Table 3 seeds 0-19:
+            # every verdict fff0a7d's, each entry within its limit)
+            guide = self.h_ground
+            if guide is None and expected is not None and self.ref_index >= 0:
+                guide = expected[0]
+            reg = register(self.stack, self.best, pts, desc, guide, rcfg)
             if reg is None and rcfg.ecc_fallback and self.h_ground is not None:
                 strict = replace(rcfg, ecc_min_correlation=rcfg.ecc_fallback_min_correlation)
                 reg = track_ecc(self.stack, self.best, image, self.h_ground, strict)
