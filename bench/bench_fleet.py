@@ -35,7 +35,7 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -57,13 +57,28 @@ class Measured:
     # MB, the process tree's proportional set size summed: forked workers share the parent's
     # pages, which the summed RSS counts once per process; PSS counts each page once in all
     peak_pss: float = 0.0
+    # (s since the start, MB): the summed RSS sampled every 0.2 s, to tell growth from a peak
+    rss: list[tuple[float, float]] = field(default_factory=list)
 
     @property
     def loads(self) -> str:
         return f"load {self.load[0]:.1f} → {self.load[1]:.1f}"
 
+    def course(self, points: int = 5) -> str:
+        """The summed RSS at ``points`` moments evenly through the run, each the peak of the tenth
+        of the run before it: whether memory grows with the run or stays flat."""
+        if not self.rss:
+            return "no samples"
+        end = self.rss[-1][0]
+        marks = [end * (k + 1) / points for k in range(points)]
+        out = []
+        for m in marks:
+            inside = [mb for t, mb in self.rss if m - end / 10 <= t <= m] or [self.rss[-1][1]]
+            out.append(f"{100 * m / end:.0f} %: {max(inside):.0f}")
+        return "; ".join(out) + " MB"
 
-def run_measured(cmd: list[str], cwd=None) -> Measured:
+
+def run_measured(cmd: list[str], cwd=None, env: dict | None = None) -> Measured:
     """Wall and CPU seconds, peak memory of the process tree, and the load around it: the
     machine is shared, so that the CPU time (which the load barely changes) is the figure to
     extrapolate from, the wall time the one seen at that load."""
@@ -72,15 +87,19 @@ def run_measured(cmd: list[str], cwd=None) -> Measured:
     load0 = os.getloadavg()[0]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd,
+                            env=None if env is None else {**os.environ, **env})
     peak = [0.0, 0.0]
+    course: list[tuple[float, float]] = []
 
     def sample():
         p = psutil.Process(proc.pid)
         while proc.poll() is None:
             try:
                 tree = [p, *p.children(recursive=True)]
-                peak[0] = max(peak[0], sum(q.memory_info().rss for q in tree) / 2**20)
+                rss = sum(q.memory_info().rss for q in tree) / 2**20
+                course.append((time.perf_counter() - t0, rss))
+                peak[0] = max(peak[0], rss)
                 peak[1] = max(peak[1], sum(q.memory_full_info().pss for q in tree) / 2**20)
             except psutil.Error:
                 pass
@@ -94,7 +113,7 @@ def run_measured(cmd: list[str], cwd=None) -> Measured:
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return Measured(wall, peak[0], cpu, (load0, os.getloadavg()[0]),
-                    subprocess.CompletedProcess(cmd, proc.returncode, out, err), peak[1])
+                    subprocess.CompletedProcess(cmd, proc.returncode, out, err), peak[1], course)
 
 
 FLEET_JOB = """
@@ -121,7 +140,7 @@ START_UP = ("from specmon import api; import specmon.adapters.dataset, specmon.c
             "specmon.results_table; from specmon.runways import RunwayDatabase; RunwayDatabase.bundled()")
 
 
-def part1(n_approaches: int, baseline: int, dask: bool, tmp: Path) -> None:
+def part1(n_approaches: int, baseline: int, dask: bool, tmp: Path, dask_profiler: bool = False) -> None:
     import pandas as pd
 
     flights = int(round(n_approaches / JUDGED_SHARE / 1.05))  # FHMAC flies three circuits: 21 approaches per 20
@@ -154,6 +173,7 @@ def part1(n_approaches: int, baseline: int, dask: bool, tmp: Path) -> None:
           f"{n / m.wall / 2:.1f} per core; CPU {m.cpu:.0f} s, {1000 * per_approach:.1f} ms per approach "
           f"({1 / per_approach:.0f} approaches per CPU-second); peak memory {m.peak:.0f} MB (all processes); "
           f"judged once after a neighbour lent the datum: {job['lent']}")
+    print(f"  memory through the run (all processes): {m.course()}")
     print("  time (reader and workers, wall inside each): " + ", ".join(f"{k} {v:.0f} s ({100 * v / total:.0f} %)"
                                                                      for k, v in stages.items()))
     start = run_measured([PY, "-c", START_UP]).cpu
@@ -181,7 +201,13 @@ def part1(n_approaches: int, baseline: int, dask: bool, tmp: Path) -> None:
               f"approach; peak {b.peak:.0f} MB; the dataset path: {(b.cpu / n_b) / per_approach:.2f}x its "
               f"approaches per CPU-second")
     if dask:
-        d = run_measured([PY, "-c", FLEET_JOB, str(ds), str(tmp / "res-dask"), "dask"])
+        # distributed's workers sample their own stacks every 10 ms and keep the last 1000 one-second
+        # profiles (distributed.worker.profile, for the dashboard): a worker grows by that history
+        # for the first 17 minutes of any run (131 -> 240 MB a worker over 10,000 approaches in
+        # 400 s, against 131 -> 175 MB without it).  That is the cluster's setting, not specmon's:
+        # off here unless --dask-profiler, so that the figure is specmon's memory
+        profiler = {} if dask_profiler else {"DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
+        d = run_measured([PY, "-c", FLEET_JOB, str(ds), str(tmp / "res-dask"), "dask"], env=profiler)
         if d.cp.returncode:
             print(d.cp.stderr[-3000:])
             raise SystemExit("the Dask run failed")
@@ -195,6 +221,7 @@ def part1(n_approaches: int, baseline: int, dask: bool, tmp: Path) -> None:
               f"({job_d['seconds']:.0f} s after the cluster started; {d.loads}), CPU {d.cpu:.0f} s, peak "
               f"{d.peak:.0f} MB (client and workers); results table "
               f"{'identical to' if same else 'DIFFERENT from'} the local run ({len(a)} rows)")
+        print(f"  memory through the Dask run (workers' profiler {'on' if dask_profiler else 'off'}): {d.course()}")
     del pd
 
 
@@ -247,6 +274,8 @@ def main(argv=None) -> int:
     ap.add_argument("--approaches", type=int, default=100_000)
     ap.add_argument("--baseline", type=int, default=2000, help="flights for the per-file baseline (0: skip)")
     ap.add_argument("--no-dask", action="store_true")
+    ap.add_argument("--dask-profiler", action="store_true", help="leave the Dask workers' statistical profiler on "
+                    "(distributed's default; it holds up to 1000 s of profiles in each worker)")
     ap.add_argument("--csv-lines", type=int, default=2_000_000, help="lines of the CSV of part 2 (0: skip)")
     ap.add_argument("--nul-gb", type=float, default=2.0)
     ap.add_argument("--csv-read-only", action="store_true", help="part 2 without judging the 2 million lines")
@@ -258,7 +287,7 @@ def main(argv=None) -> int:
     try:
         print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at the start")
         if args.approaches:
-            part1(args.approaches, args.baseline, not args.no_dask, tmp)
+            part1(args.approaches, args.baseline, not args.no_dask, tmp, args.dask_profiler)
         if args.csv_lines:
             part2(args.csv_lines, args.nul_gb, tmp, judge=not args.csv_read_only)
         print(f"load average {os.getloadavg()[0]:.1f} at the end")

@@ -8,6 +8,7 @@ judged alone from its own file.
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -193,6 +194,16 @@ def test_an_approaches_part_without_its_flights_part_is_dropped(local, tmp_path)
     assert not (copy / "approaches" / parts[-1].name).exists()
 
 
+def _flights_held(dask_worker) -> int:
+    """Flights alive in a Dask worker's process, and data it keeps (run there by ``client.run``)."""
+    import gc
+
+    from specmon.trace import Trace
+
+    gc.collect()
+    return sum(isinstance(o, Trace) for o in gc.get_objects()) + len(dask_worker.data)
+
+
 def test_dask_local_cluster_gives_the_local_results(dataset, opts, local):
     distributed = pytest.importorskip("distributed")  # a dependency: installed with specmon
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
@@ -206,6 +217,12 @@ def test_dask_local_cluster_gives_the_local_results(dataset, opts, local):
 
         gc.collect()
         assert sum(isinstance(o, Trace) for o in gc.get_objects()) == 0
+        # nor in the workers once the run is over: each task's flights were scattered to it, and
+        # released with the task (the release reaches the workers a moment later)
+        deadline = time.monotonic() + 10
+        while (held := client.run(_flights_held)) and any(held.values()) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not any(held.values()), held
     pd.testing.assert_frame_equal(res.approaches.drop(columns=["file"]), local.approaches.drop(columns=["file"]),
                                   check_dtype=False)
 

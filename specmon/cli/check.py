@@ -87,7 +87,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                     "Parquet row per approach (and per flight); a stopped run given the same DIR and options "
                     "again skips what is done. Implies reading the input as a dataset")
     ds.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster, e.g. "
-                    "tcp://HOST:8786 (specmon installed on its workers); the results are those of a local run")
+                    "tcp://HOST:8786 (specmon installed on its workers); the results are those of a local run. Dask's "
+                    "workers keep a profile of their last 1000 s of work, which grows them through a run's first "
+                    "17 minutes: started with DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False they stay flat")
     ds.add_argument("--dataset", action="store_true", help="read the input as one dataset even when it is a "
                     "directory of CSV files (one stream; flights cut by aircraft and gaps, not by file)")
     return p
