@@ -89,7 +89,7 @@ def run_measured(cmd: list[str], cwd=None, env: dict | None = None) -> Measured:
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd,
                             env=None if env is None else {**os.environ, **env})
-    peak = [0.0, 0.0]
+    peak_pss = [0.0]
     course: list[tuple[float, float]] = []
 
     def sample():
@@ -97,10 +97,8 @@ def run_measured(cmd: list[str], cwd=None, env: dict | None = None) -> Measured:
         while proc.poll() is None:
             try:
                 tree = [p, *p.children(recursive=True)]
-                rss = sum(q.memory_info().rss for q in tree) / 2**20
-                course.append((time.perf_counter() - t0, rss))
-                peak[0] = max(peak[0], rss)
-                peak[1] = max(peak[1], sum(q.memory_full_info().pss for q in tree) / 2**20)
+                course.append((time.perf_counter() - t0, sum(q.memory_info().rss for q in tree) / 2**20))
+                peak_pss[0] = max(peak_pss[0], sum(q.memory_full_info().pss for q in tree) / 2**20)
             except psutil.Error:
                 pass
             time.sleep(0.2)
@@ -112,8 +110,8 @@ def run_measured(cmd: list[str], cwd=None, env: dict | None = None) -> Measured:
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return Measured(wall, peak[0], cpu, (load0, os.getloadavg()[0]),
-                    subprocess.CompletedProcess(cmd, proc.returncode, out, err), peak[1], course)
+    return Measured(wall, max((mb for _, mb in course), default=0.0), cpu, (load0, os.getloadavg()[0]),
+                    subprocess.CompletedProcess(cmd, proc.returncode, out, err), peak_pss[0], course)
 
 
 FLEET_JOB = """

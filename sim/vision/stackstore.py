@@ -150,20 +150,9 @@ def _remove_unlocked(path: Path) -> bool:
     a file no longer in the folder: at worst it and another build the same stack, each
     writing it whole (:func:`save_stack`)."""
     lock = path.with_suffix(".lock")
-    try:
-        import fcntl
-    except ImportError:
-        fcntl = None
-    try:
-        fh = open(lock, "a")
-    except OSError:
-        return False
-    with fh:
-        if fcntl is not None:
-            try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:  # held: in use
-                return False
+    with _locked(lock, wait=False) as held:
+        if not held:
+            return False
         try:
             path.unlink()
         except OSError:
@@ -173,21 +162,31 @@ def _remove_unlocked(path: Path) -> bool:
 
 
 @contextmanager
-def _locked(path: Path) -> Iterator[None]:
+def _locked(path: Path, wait: bool = True) -> Iterator[bool]:
+    """An exclusive lock on ``path``, waited for; with ``wait=False`` taken only if free.
+    Yields whether to go on as if held.  Not POSIX: True (no waiting; at worst two processes
+    build the same stack).  The file cannot be opened: True when waiting, as no lock can be
+    had; False otherwise (nobody removes what it guards unlocked)."""
     try:
         import fcntl
-    except ImportError:  # not POSIX: no waiting, at worst two processes build the same stack
-        yield
+    except ImportError:
+        yield True
         return
     try:
         fh = open(path, "a")
     except OSError:
-        yield
+        yield wait
         return
     with fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
         try:
-            yield
+            fcntl.flock(fh, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except OSError:  # not waiting: held by another process
+            if wait:
+                raise
+            yield False
+            return
+        try:
+            yield True
         finally:
             fcntl.flock(fh, fcntl.LOCK_UN)
 
