@@ -40,6 +40,34 @@ def test_the_region_from_a_prior_pose_holds_the_runway_and_is_smaller_than_the_c
         assert _area(predicted) < 0.6 * _area(cold), (x, predicted, cold)
 
 
+def test_the_region_from_a_pose_expected_is_never_larger_than_the_cold_one():
+    # the estimator searches where a track of refused poses puts the runway; a false pose
+    # can put it at any size: bench_vision's fixed frames had cold frames searched over the
+    # whole image at the far enlargement of 3 (1.4-2.3 s a frame)
+    stack, cam, sc = small_stack(), Camera(), scene()
+    pose = perturbed(300.0, 3.0)
+    ref = stack[max(0, stack.nearest(pose.x) - 1)]
+    view = sc.view(cam, pose)
+    loc = PredictedLocaliser()
+    cold = loc.locate(view, ref, None)
+    cw, ch = cold[2] - cold[0], cold[3] - cold[1]
+    # a false pose 20 m from the threshold: its runway spans the image
+    close = pose.with_(x=20.0, h=2.0)
+    unbounded = visible_polygon(cam, close, ref.region_w)
+    assert np.ptp(unbounded, axis=0)[0] > 1.5 * cw
+    near = loc.locate(view, ref, None, (cam.ground_homography(close), 10.0))
+    assert near is not None
+    assert near[2] - near[0] <= cw and near[3] - near[1] <= ch, (near, cold)
+    # ... centred where that pose puts the runway (within the image)
+    centre = np.clip(unbounded.mean(axis=0), [0, 0], [cam.size[0], cam.size[1]])
+    assert near[0] <= centre[0] <= near[2] or near[1] <= centre[1] <= near[3]
+    # a region the size of the runway expected is left as it is
+    prior = pose.with_(x=pose.x + 2.0, psi=pose.psi + 1.0)
+    raw = visible_polygon(cam, prior, ref.region_w)
+    got = loc.locate(view, ref, None, (cam.ground_homography(prior), 30.0))
+    assert _contains(got, raw)
+
+
 def test_the_first_frame_after_the_hand_over_gives_a_pose_from_an_instruments_prior():
     stack, cam, sc = small_stack(), Camera(), scene()
     pose = perturbed(300.0, 3.0)

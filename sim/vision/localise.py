@@ -44,6 +44,15 @@ def _bbox(pts: np.ndarray, margin: float, size: tuple[int, int]) -> Roi | None:
     return x0, y0, x1, y1
 
 
+def _at_most(roi: Roi, side: tuple[float, float]) -> Roi:
+    """``roi`` cut about its centre to at most ``side`` = (width, height) pixels."""
+    x0, y0, x1, y1 = roi
+    cx, cy = (x0 + x1) / 2.0, (y0 + y1) / 2.0
+    w, h = min(x1 - x0, int(side[0])), min(y1 - y0, int(side[1]))
+    nx0, ny0 = max(x0, int(round(cx - w / 2.0))), max(y0, int(round(cy - h / 2.0)))
+    return nx0, ny0, min(x1, nx0 + w), min(y1, ny0 + h)
+
+
 @dataclass(frozen=True)
 class PredictedLocaliser:
     margin_px: float = 12.0
@@ -55,14 +64,20 @@ class PredictedLocaliser:
         size = (image.shape[1], image.shape[0])
         x0, y0, x1, y1 = ref.roi
         box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
+        grow = self.cold_grow * max(x1 - x0, y1 - y0) + self.cold_margin_px
         if h_ground_prev is None and prior is not None:
             # far out the cold region is four to ten times this one's area, and SIFT on it (at
             # the reference's enlargement of 3) cost 110-120 ms a frame against 10-30 ms
             poly = project_clipped(prior[0], ref.region_w[:, :2])
             if poly is not None:
-                return _bbox(poly, max(self.margin_px, ref.margin_px) + prior[1], size)
+                roi = _bbox(poly, max(self.margin_px, ref.margin_px) + prior[1], size)
+                # ... but never larger than the cold region: a pose refused as a jump (the
+                # track of refused poses the estimator searches) can put the runway anywhere
+                # and at any size, and SIFT at the far enlargement on what it predicted cost
+                # 0.4 s a frame for a 329 x 216 px region, 1.4-2.3 s for the whole frame
+                # (bench_vision's fixed frames, ideal and off-path sequences)
+                return None if roi is None else _at_most(roi, (x1 - x0 + 2 * grow, y1 - y0 + 2 * grow))
         if h_ground_prev is None:
-            grow = self.cold_grow * max(x1 - x0, y1 - y0) + self.cold_margin_px
             return _bbox(box, grow, size)
         poly = project_clipped(h_ground_prev, ref.region_w[:, :2])
         if poly is None:  # the region is behind the camera: not in view
