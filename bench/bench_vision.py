@@ -110,7 +110,10 @@ def work_frames(frames_file: str) -> dict:
             c0 = time.process_time()
             results = [est.process(scene.view(cam, p), t, None, x_hint=p.x) for t, p in seq]
             row["render_and_estimate_s"] = time.process_time() - c0
-            row["errors"] = errors(results, seq)
+            # a view's pixels differ from the whole frame's by up to a grey level, so its
+            # estimates may too; the accuracy printed is the timed pass's (whole frames, as the
+            # reference's), this one's beside it
+            row["errors_views"] = errors(results, seq)
         out["seqs"][name] = row
     return out
 
@@ -280,6 +283,13 @@ def print_frames(ref: dict, new: dict) -> None:
     va, vb = valid_by_band(ref), valid_by_band(new)
     print("  frames with a pose by distance: " + ", ".join(
         f"[{lo:.0f}, {hi:.0f}) m {100 * a:.0f} -> {100 * b:.0f} %" for (lo, hi), a, b in zip(BANDS, va, vb)))
+    whole = np.concatenate([np.array(v["errors"], float) for v in new["seqs"].values()])
+    views = np.concatenate([np.array(v["errors_views"], float) for v in new["seqs"].values()])
+    differ = int((~np.isclose(whole, views, rtol=0, atol=1e-9, equal_nan=True)).any(axis=1).sum())
+    print(f"  this tree on views (as in the loop) instead of whole frames: {differ} of {len(whole)} frames give "
+          f"another estimate; pooled mean |error| " + ", ".join(
+              f"{s} {a:.4f} -> {b:.4f}" for s, a, b in zip(STATES, np.nanmean(whole, axis=0), np.nanmean(views, axis=0)))
+          + f"; with a pose {100 * np.isfinite(whole[:, 0]).mean():.1f} -> {100 * np.isfinite(views[:, 0]).mean():.1f} %")
 
 
 def table3_mean(loop: dict, label: str) -> pd.DataFrame:
@@ -301,6 +311,10 @@ def print_loop(refs: list[dict], news: list[dict]) -> None:
     df = pd.DataFrame(rows)
     loads = ", ".join(f"{r['load']:.1f}" for r in refs + news)
     print(df.set_index(["rep", "run", "seed"]).round(2).to_string())
+    cpu_ref = sum(r["cpu_s"] for a in refs for r in a["runs"])
+    cpu_new = sum(r["cpu_s"] for b in news for r in b["runs"])
+    print(f"  all {len(df)} runs: {cpu_ref:.1f} s of CPU (reference), {cpu_new:.1f} s (this tree): "
+          f"{cpu_ref / cpu_new:.2f}x less")
     print(f"  median: {df['x faster (wall)'].median():.1f}x faster (wall), {df['x faster (CPU)'].median():.1f}x (CPU); "
           f"this tree {df['new x real time'].median():.1f}x real time; loads "
           f"{loads}")
