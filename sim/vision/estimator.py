@@ -31,8 +31,9 @@ from the paper, each measured in bench/bench_vision.py:
 * poses refused as jumps that agree with each other for ``reacquire_frames`` frames replace
   the pose they were gated against: one false registration accepted far out (11 inliers, x
   21 m short) otherwise made every later frame a "jump" and the estimate never recovered.
-  A refused pose that none continues for as many frames is forgotten: the cold frames look
-  for the runway where the track of refused poses puts it.
+  Until then the cold frames look for the runway where the track of refused poses puts it
+  (in a region no larger than the cold one: a false pose can put the runway anywhere, at any
+  size), and a refused pose that none continues for as many frames is forgotten.
 """
 
 from __future__ import annotations
@@ -208,10 +209,12 @@ class VisionEstimator:
         self.candidate, self.candidate_age = (pose, hint, n), 0
         return n >= self.cfg.reacquire_frames
 
-    def _fail(self, t: float, reason: str, cold: bool = False) -> Estimate:
+    def _fail(self, t: float, reason: str, cold: bool = False, refused: bool = False) -> Estimate:
+        """A frame without a pose; ``refused``: its pose was refused as a jump (and has just
+        renewed the track of refused poses, which therefore does not age)."""
         self.lost += 1
         self.cold_misses += cold
-        if reason != "pose jump":  # (a refused pose has just renewed the candidate)
+        if not refused:
             self.candidate_age += 1
             if self.candidate_age >= self.cfg.reacquire_frames:
                 # not continued for as many frames as it takes to replace the gate's reference:
@@ -292,7 +295,7 @@ class VisionEstimator:
             expected = expected.with_(x=x_hint)
         if expected is not None and _jumped(pose, expected, self.cfg, self._widen()):
             if not self._another_track(pose, x_hint):
-                return self._fail(t, "pose jump", cold)
+                return self._fail(t, "pose jump", cold, refused=True)
             # the new track: the reference index may have to go back to it
             self.best = max(0, self.stack.nearest(pose.x) - 1)
         self.candidate = None
