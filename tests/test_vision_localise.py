@@ -58,14 +58,20 @@ def test_the_region_from_a_pose_expected_is_never_larger_than_the_cold_one():
     near = loc.locate(view, ref, None, (cam.ground_homography(close), 10.0))
     assert near is not None
     assert near[2] - near[0] <= cw and near[3] - near[1] <= ch, (near, cold)
-    # ... centred where that pose puts the runway (within the image)
-    centre = np.clip(unbounded.mean(axis=0), [0, 0], [cam.size[0], cam.size[1]])
-    assert near[0] <= centre[0] <= near[2] or near[1] <= centre[1] <= near[3]
+    # ... about the centre of the region that pose gives (within the image)
+    def uncut(poly, px):
+        m = max(loc.margin_px, ref.margin_px) + px
+        lo = np.maximum(np.floor(poly.min(axis=0) - m), 0)
+        hi = np.minimum(np.ceil(poly.max(axis=0) + m), cam.size)
+        return lo, hi
+    lo, hi = uncut(unbounded, 10.0)
+    got_centre = np.array([near[0] + near[2], near[1] + near[3]]) / 2.0
+    assert np.all(np.abs(got_centre - (lo + hi) / 2.0) <= 1.0), (near, lo, hi)
     # a region the size of the runway expected is left as it is
     prior = pose.with_(x=pose.x + 2.0, psi=pose.psi + 1.0)
-    raw = visible_polygon(cam, prior, ref.region_w)
+    lo, hi = uncut(visible_polygon(cam, prior, ref.region_w), 30.0)
     got = loc.locate(view, ref, None, (cam.ground_homography(prior), 30.0))
-    assert _contains(got, raw)
+    assert got == (*lo.astype(int), *hi.astype(int)), (got, lo, hi)
 
 
 def test_the_first_frame_after_the_hand_over_gives_a_pose_from_an_instruments_prior():

@@ -7,8 +7,8 @@ between frames at 30 Hz).  On a cold start (first frame, after a loss) it takes 
 reference's own region with a wide margin, which holds while the aircraft is near the
 approach path; when the estimator has a pose to start from (the instruments' pose at the
 hand-over, the last good pose after a loss) it predicts the region from that pose instead,
-with a margin for its attitude error, and never larger than the cold region.  Any object with ``locate(...)`` can replace it (a
-detector trained on rendered frames, say).
+with a margin for its attitude error, and never larger than the cold region.  Any object
+with ``locate(...)`` can replace it (a detector trained on rendered frames, say).
 """
 
 from __future__ import annotations
