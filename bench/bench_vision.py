@@ -7,6 +7,8 @@ the reference stack's cost, the 21 x 21 vision grid, and the error table under d
     python bench/bench_vision.py --grid             # + the 21 x 21 vision grid, timed (this tree)
     python bench/bench_vision.py --only frames
     python bench/bench_vision.py --only disturbances --out out/vision
+    python bench/bench_vision.py --only loop --seeds 0,1,...,19 --reference-runs ref.json
+                                                    # Table 3's 40 runs; the reference's kept in ref.json
 
 The reference is commit ``fff0a7d`` (``--reference REV``), the code before the speed work
 (issue 16).  Two ways to run it (``--reference-mode``):
@@ -199,6 +201,28 @@ def export_reference(rev: str, mode: str, dest: Path) -> Path:
     (tree / "sim").rename(root / "specmon" / "sim")
     (tree / "adapters").rename(root / "specmon" / "adapters")
     return root
+
+
+def tree_digest(root: Path) -> str:
+    """Of every Python file of an exported tree: saved reference runs hold while it is the same."""
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def saved_reference(path: Path, key: dict) -> dict | None:
+    """The reference's loop runs saved in ``path`` by an earlier invocation, if they were run
+    from the same code on the same seeds (None otherwise: they are run again and saved)."""
+    if not path.exists():
+        return None
+    saved = json.loads(path.read_text())
+    if saved.get("key") != key:
+        print(f"{path}: saved reference runs are of other code or seeds ({saved.get('key')}); running them again")
+        return None
+    print(f"the reference's loop runs read from {path} (run {saved['when']}, load {saved['runs']['load']:.1f}): "
+          "its times are of then, not of this run")
+    return saved["runs"]
 
 
 def run_worker(root: Path | None, task: str, *args: str, cache: Path | None = None) -> dict:
@@ -414,6 +438,10 @@ def main(argv=None) -> int:
     ap.add_argument("--save-frames", type=Path, default=None, help="write the per-frame errors here (.npz)")
     ap.add_argument("--reference", default=REFERENCE, help=f"the commit before the speed work (default {REFERENCE})")
     ap.add_argument("--reference-mode", choices=["vision", "whole"], default="vision")
+    ap.add_argument("--reference-runs", type=Path, default=None,
+                    help="keep the reference's loop runs in this file (JSON) and read them from it next time, "
+                         "while the exported reference tree and the seeds are the same: a candidate's "
+                         "Table 3 on seeds 0-19 then costs this tree's runs only")
     ap.add_argument("--grid", action="store_true", help="also time the 21 x 21 vision grid (about 8 minutes)")
     ap.add_argument("--disturbances", action="store_true")
     ap.add_argument("--out", type=Path, default=None, help="write the disturbance table here (CSV)")
@@ -447,8 +475,19 @@ def main(argv=None) -> int:
         if args.only in (None, "loop"):
             refs, news = [], []
             cache = Path(tmp) / "cache"  # empty: the first worker of this tree builds the stack and stores it
+            saved = None
+            if args.reference_runs is not None:
+                key = {"reference": args.reference, "mode": args.reference_mode, "seeds": args.seeds,
+                       "tree": tree_digest(ref_root)}
+                saved = saved_reference(args.reference_runs, key)
             for rep in range(max(1, args.repeat)):
-                refs.append(run_worker(ref_root, "loop", args.seeds, cache=cache))
+                if saved is None:
+                    refs.append(run_worker(ref_root, "loop", args.seeds, cache=cache))
+                    if args.reference_runs is not None and rep == 0:
+                        args.reference_runs.write_text(json.dumps({"key": key, "when": time.strftime(
+                            "%Y-%m-%d %H:%M UTC", time.gmtime()), "runs": refs[0]}))
+                else:
+                    refs.append(saved)
                 news.append(run_worker(None, "loop", args.seeds, cache=cache))
             print_loop(refs, news)
     if args.grid or args.only == "grid":
