@@ -442,7 +442,7 @@ def main(argv=None) -> int:
                     help="keep the reference's loop runs in this file (JSON) and read them from it next time, "
                          "while the exported reference tree and the seeds are the same: a candidate's "
                          "Table 3 on seeds 0-19 then costs this tree's runs only")
-    ap.add_argument("--grid", action="store_true", help="also time the 21 x 21 vision grid (about 8 minutes)")
+    ap.add_argument("--grid", action="store_true", help="also time the 21 x 21 vision grid (441 runs on all cores: 35 minutes on two, bench/README.md)")
     ap.add_argument("--disturbances", action="store_true")
     ap.add_argument("--out", type=Path, default=None, help="write the disturbance table here (CSV)")
     ap.add_argument("--worker", nargs="+", help=argparse.SUPPRESS)
