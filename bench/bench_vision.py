@@ -225,6 +225,10 @@ def saved_reference(path: Path, key: dict) -> dict | None:
     return saved["runs"]
 
 
+def save_reference(path: Path, key: dict, runs: dict) -> None:
+    path.write_text(json.dumps({"key": key, "when": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "runs": runs}))
+
+
 def run_worker(root: Path | None, task: str, *args: str, cache: Path | None = None) -> dict:
     env = dict(os.environ)
     if cache is not None:  # the disk cache of reference stacks this side's worker uses
@@ -481,14 +485,10 @@ def main(argv=None) -> int:
                        "tree": tree_digest(ref_root)}
                 saved = saved_reference(args.reference_runs, key)
             for rep in range(max(1, args.repeat)):
-                if saved is None:
-                    refs.append(run_worker(ref_root, "loop", args.seeds, cache=cache))
-                    if args.reference_runs is not None and rep == 0:
-                        args.reference_runs.write_text(json.dumps({"key": key, "when": time.strftime(
-                            "%Y-%m-%d %H:%M UTC", time.gmtime()), "runs": refs[0]}))
-                else:
-                    refs.append(saved)
+                refs.append(saved or run_worker(ref_root, "loop", args.seeds, cache=cache))
                 news.append(run_worker(None, "loop", args.seeds, cache=cache))
+            if args.reference_runs is not None and saved is None:
+                save_reference(args.reference_runs, key, refs[0])
             print_loop(refs, news)
     if args.grid or args.only == "grid":
         bench_grid(None)

@@ -194,14 +194,18 @@ def test_an_approaches_part_without_its_flights_part_is_dropped(local, tmp_path)
     assert not (copy / "approaches" / parts[-1].name).exists()
 
 
-def _flights_held(dask_worker) -> int:
-    """Flights alive in a Dask worker's process, and data it keeps (run there by ``client.run``)."""
+def _traces_alive() -> int:
     import gc
 
     from specmon.trace import Trace
 
     gc.collect()
-    return sum(isinstance(o, Trace) for o in gc.get_objects()) + len(dask_worker.data)
+    return sum(isinstance(o, Trace) for o in gc.get_objects())
+
+
+def _flights_held(dask_worker) -> int:
+    """Flights alive in a Dask worker's process, and data it keeps (run there by ``client.run``)."""
+    return _traces_alive() + len(dask_worker.data)
 
 
 def test_dask_local_cluster_gives_the_local_results(dataset, opts, local):
@@ -211,12 +215,7 @@ def test_dask_local_cluster_gives_the_local_results(dataset, opts, local):
         res = api.check_dataset([str(dataset)], opts, scheduler=client, batch_flights=8)
         # the scheduler (in this process) and the client keep their recent messages: the
         # flights must not be in them, or a long run holds thousands (2.3 GB at 100,000)
-        import gc
-
-        from specmon.trace import Trace
-
-        gc.collect()
-        assert sum(isinstance(o, Trace) for o in gc.get_objects()) == 0
+        assert _traces_alive() == 0
         # nor in the workers once the run is over: each task's flights were scattered to it, and
         # released with the task (the release reaches the workers a moment later)
         deadline = time.monotonic() + 10

@@ -62,23 +62,22 @@ class PredictedLocaliser:
     def locate(self, image: Frame, ref: Reference, h_ground_prev: np.ndarray | None,
                prior: tuple[np.ndarray, float] | None = None) -> Roi | None:
         size = (image.shape[1], image.shape[0])
-        x0, y0, x1, y1 = ref.roi
-        box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
-        grow = self.cold_grow * max(x1 - x0, y1 - y0) + self.cold_margin_px
-        if h_ground_prev is None and prior is not None:
+        if h_ground_prev is None:
+            x0, y0, x1, y1 = ref.roi
+            grow = self.cold_grow * max(x1 - x0, y1 - y0) + self.cold_margin_px
+            poly = None if prior is None else project_clipped(prior[0], ref.region_w[:, :2])
+            if poly is None:
+                box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
+                return _bbox(box, grow, size)
             # far out the cold region is four to ten times this one's area, and SIFT on it (at
             # the reference's enlargement of 3) cost 110-120 ms a frame against 10-30 ms
-            poly = project_clipped(prior[0], ref.region_w[:, :2])
-            if poly is not None:
-                roi = _bbox(poly, max(self.margin_px, ref.margin_px) + prior[1], size)
-                # ... but never larger than the cold region: a pose refused as a jump (the
-                # track of refused poses the estimator searches) can put the runway anywhere
-                # and at any size, and SIFT at the far enlargement on what it predicted cost
-                # 0.4 s a frame for a 329 x 216 px region, 1.4-2.3 s for the whole frame
-                # (bench_vision's fixed frames, ideal and off-path sequences)
-                return None if roi is None else _at_most(roi, (x1 - x0 + 2 * grow, y1 - y0 + 2 * grow))
-        if h_ground_prev is None:
-            return _bbox(box, grow, size)
+            roi = _bbox(poly, max(self.margin_px, ref.margin_px) + prior[1], size)
+            # ... but never larger than the cold region: a pose refused as a jump (the track of
+            # refused poses the estimator searches) can put the runway anywhere and at any size,
+            # and SIFT at the far enlargement on what it predicted cost 0.4 s a frame for a
+            # 329 x 216 px region, 1.4-2.3 s for the whole frame (bench_vision's fixed frames,
+            # ideal and off-path sequences)
+            return None if roi is None else _at_most(roi, (x1 - x0 + 2 * grow, y1 - y0 + 2 * grow))
         poly = project_clipped(h_ground_prev, ref.region_w[:, :2])
         if poly is None:  # the region is behind the camera: not in view
             return None
